@@ -6,12 +6,14 @@ Solve loop (both methods):
 2. the initial guess: ``init="straight"`` (cold) or ``init="dp"`` (the DP plan; falls back to the
    straight guess, and says so, if the DP gives no trajectory);
 3. fill the zone slots from the guess (``slots``) and solve with IPOPT;
-4. refill the slots if the solution came near a target that had none, and re-solve from the solution;
+4. refill the slots if the solution came near a target that had none, and re-solve warm from the
+   solution and its multipliers (``Transcription.solve(..., warm=True)``);
 5. simulate the model with the optimal piecewise-constant controls on a grid of at most
    ``sample_dt_s`` that refines the control intervals (the Plan; the NLP's states are compared with
    it in ``stats``), and check it with the verifier; if a zone is entered between the NLP's points,
-   raise that target's back-off by the certified depth plus ``repair_margin_m`` and re-solve from the
-   solution (at most ``max_rounds`` solves in all, refills included);
+   raise that target's back-off at the points within one interval of the entry, by the certified depth
+   plus ``repair_margin_m``, and re-solve warm from the solution and its multipliers (at most
+   ``max_rounds`` solves in all, refills included);
 6. the status from IPOPT's return status (``status``), downgraded to INFEASIBLE if the verifier still
    finds a zone entered; costates and the Hamiltonian from the multipliers (``certificate``).
 """
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -83,16 +85,17 @@ class _OcpMethod:
     corner_smoothing_m: float = 4.0
     """delta (m) of the conservative corner smoothing of the hexagon and the parabola: the smoothed hexagon is
     about delta larger along its edges and up to 3.5 delta at its tips (smooth_zones.growth_bound_m)."""
-    slots: int = 3
+    slots: int = 2
     """Full zone constraints per path point (its nearest targets, see slots.py)."""
-    cheap_slots: int = 4
+    cheap_slots: int = 2
     """Cheap conservative bounds (containing circles) per path point for the next-nearest targets."""
     near_m: float = 3000.0
     """A target gets a slot at a point if the guess passes within this distance (m) of its containing circle."""
     max_iter: int = 500
     """IPOPT's iteration limit per solve."""
-    tol: float = 1e-8
-    """IPOPT's convergence tolerance (on the scaled NLP: objective in ks, states scaled to order 1)."""
+    tol: float = 1e-6
+    """IPOPT's convergence tolerance on the scaled NLP (objective in ks, states scaled to order 1); 1e-8 changes
+    J by less than 1 ms on the bundled scenarios and costs 5-10 more iterations."""
     max_rounds: int = 4
     """Most IPOPT solves per plan: the first, slot refills and verifier-driven back-off repairs."""
     repair_margin_m: float = 2.0
@@ -165,24 +168,27 @@ class _OcpMethod:
         p = global_parameters(problem, self.corner_smoothing_m, guess.T_s, self.lipschitz)
         backoff = np.full(problem.n_targets, float(self.backoff_m))
         q = target_parameters(problem, backoff, self.corner_smoothing_m)
+        extra = np.zeros((tr.n_path_points, problem.n_targets))  # local repairs (m), per path point and target
         w = tr.pack(guess, b)
-        assign = self._assign(tr, w, p, q) if problem.n_targets else None
+        assign = self._assign(tr, w, p, q, extra=extra) if problem.n_targets else None
         rounds: list[dict[str, Any]] = []
-        res = plan = None
+        res = plan = plan_res = None
+        lam = None
         repairs = refills = 0
         internal_safe = None
         violated_ids: list[int] = []
         while True:
             P = self._parameters(tr, p, q, assign)
-            res = tr.solve(w, P, b)
+            res = tr.solve(w, P, b, *(lam or (None, None)), warm=lam is not None)
             rounds.append({"return_status": res.return_status, "iterations": res.iterations,
-                           "ipopt_time_s": res.wall_time_s, "slots_used": assign.n_used if assign else 0})
+                           "ipopt_time_s": res.wall_time_s, "warm": lam is not None,
+                           "slots_used": assign.n_used if assign else 0})
             if not res.finite:
                 break
-            w = res.w
+            w, lam = res.w, (res.lam_g, res.lam_x)
             if assign is not None and len(rounds) < self.max_rounds:
                 new = refill(assign, tr.path_states(w, p), q, ball_parameters(q), tr.model.n_slots,
-                             tr.model.n_rest, self.near_m)
+                             tr.model.n_rest, self.near_m, extra)
                 if new is not None:
                     assign = new
                     refills += 1
@@ -191,22 +197,20 @@ class _OcpMethod:
             if status not in (PlanStatus.OPTIMAL, PlanStatus.FEASIBLE):
                 break
             plan = self._plan(problem, tr, res, status, 0.0, build_time, "", stats)
+            plan_res = res
             ver = verify(plan, problem)
             internal_safe = ver.safe
             violated_ids = ver.violated_ids
             if ver.safe or len(rounds) >= self.max_rounds or not problem.n_targets:
                 break
-            for f in ver.targets:
-                if f.violated:
-                    j = next(i for i, tg in enumerate(problem.targets) if tg.id == f.id)
-                    backoff[j] += -f.min_margin_lower_m + self.repair_margin_m
-            q = target_parameters(problem, backoff, self.corner_smoothing_m)
+            self._repair(tr, res, problem, ver, extra)
             repairs += 1
-            if assign is not None:
-                assign = self._assign(tr, w, p, q, keep=assign.slotted)
+            assign = self._assign(tr, w, p, q, keep=assign.slotted, extra=extra)
         ipopt_time = float(sum(r["ipopt_time_s"] for r in rounds))
         iterations = int(sum(r["iterations"] for r in rounds))
         stats.update(rounds=rounds, refills=refills, repairs=repairs, backoff_m=backoff.tolist(),
+                     repair_backoff_max_m={str(tg.id): float(extra[:, j].max()) for j, tg in enumerate(problem.targets)
+                                           if extra.size and extra[:, j].max() > 0},
                      ipopt_return_status=res.return_status, ipopt_iterations=iterations, ipopt_time_s=ipopt_time)
         if assign is not None:
             stats.update(slots_used=assign.n_used, slot_overflow_points=assign.overflow)
@@ -233,8 +237,14 @@ class _OcpMethod:
         if repairs:
             message += f"; {repairs} back-off repair(s)"
         stats.update(self._certificate(tr, res, p))
-        stats["wall_time_s"] = time.perf_counter() - start
-        plan = self._plan(problem, tr, res, status, ipopt_time, build_time, message, stats, iterations)
+        if plan is not None and plan_res is res:  # the verified plan of the last solve: reuse its samples
+            stats.update({k: v for k, v in plan.stats.items() if k.startswith(("nlp_", "resim_", "controls_"))})
+            stats["wall_time_s"] = time.perf_counter() - start
+            plan = replace(plan, status=status, solve_time_s=ipopt_time, build_time_s=build_time, iterations=iterations,
+                           message=message, stats=stats)
+        else:
+            stats["wall_time_s"] = time.perf_counter() - start
+            plan = self._plan(problem, tr, res, status, ipopt_time, build_time, message, stats, iterations)
         return plan, SolveDetails(tr, res, P, p, assign)
 
     # ------------------------------------------------------------------ pieces
@@ -256,9 +266,25 @@ class _OcpMethod:
         stats.update(init="straight", init_time_s=0.0)
         return straight_guess(problem), note
 
-    def _assign(self, tr, w, p, q, keep=None):
+    def _assign(self, tr, w, p, q, keep=None, extra=None):
         return assign_slots(tr.path_states(w, p), q, ball_parameters(q), tr.model.n_slots, tr.model.n_rest,
-                            self.near_m, keep=keep)
+                            self.near_m, keep=keep, extra_backoff=extra)
+
+    def _repair(self, tr, res, problem, ver, extra) -> None:
+        """Raise the back-off of each violated target at the path points within one interval of every time
+        window in which the verifier found her zone entered, by the certified depth + repair_margin_m."""
+        T = tr.unpack(res.w)["T"]
+        t_pp = tr.path_tau * T
+        h = T / tr.n_intervals
+        for f in ver.targets:
+            if not f.violated:
+                continue
+            j = next(i for i, tg in enumerate(problem.targets) if tg.id == f.id)
+            windows = f.violations or ({"t_start_s": f.t_min_margin_s, "t_end_s": f.t_min_margin_s,
+                                        "depth_m": -f.min_margin_lower_m},)
+            for v in windows:
+                near = (t_pp >= v["t_start_s"] - h) & (t_pp <= v["t_end_s"] + h)
+                extra[near, j] += float(v["depth_m"]) + self.repair_margin_m
 
     def _parameters(self, tr, p, q, assign):
         if assign is None:

@@ -4,22 +4,24 @@ State x = (X, Y, psi, r, V, t) and control u = (rudder, rpm) of ``workbench.mode
 dynamics are ``workbench.model.dynamics`` itself, called with a namespace whose ship
 parameters are CasADi symbols. One extra variable e = (s,), the slack of the final deviation.
 
-    minimise   J = t(t_f) + s / V0                       (s >= +-cross_track(x(t_f)): s = |d| at the optimum)
-    subject to along_track(x(t_f)) = horizon             (the final stage line)
-               [psi(t_f) = course0]                      (option final_course)
-               c_j(x) = g_j(x) - b_j(x) |grad g_j(x)| >= 0  for every target j at every state point
+    minimise   J = t(t_f) + s / V0                 (s >= +-cross_track(x(t_f)): s = |d| at the optimum)
+    subject to along_track(x(t_f)) = horizon       (the final stage line)
+               [psi(t_f) = course0]                (option final_course)
+               c_j(x) = g_j(x) - b_j(x) |grad g_j(x)| >= 0   full zone constraint of a slot
+               smin_r (|p - p_r(t)| - R_r) >= 0              cheap row (containing circles)
 
 where g_j is the smooth conservative margin of target j's risk-scaled zone (``smooth_zones``;
-the zone's scale comes from ``Problem.scale``, so the risk network's scaling is included when it
-is installed there) and the back-off (m) b_j = backoff_j + lipschitz x dtau x t_ref x |v_rel|:
-a constant plus a fraction of the relative motion to the neighbouring state points. The state
-and control bounds (rudder, rpm, yaw rate, speed) are numeric solver bounds.
+the zone's scale comes from ``Problem.scale``, the risk network when it is installed there) and
+the back-off (m) b_j = backoff_j + lipschitz x dtau x t_ref x |v_rel|: a constant plus an
+optional fraction of the relative motion to the neighbouring points. The state and control
+bounds (rudder, rpm, yaw rate, speed) are numeric solver bounds, not constraints.
 
-Parameters p (``ParamLayout``): the ship's seven model coefficients, course0, horizon, V0, Ds,
-the zone centre offset F/Ld, the corner smoothing delta (m), t_ref (s) and the Lipschitz
-fraction, then per target (x0, y0, vx, vy, course, Ld, Wd, radius, one-hot shape (4), back-off).
-The structural key is (target count, final_course, the scale hook): one built solver serves
-every scenario with the same grid, target count and risk hook.
+Parameters. Global p (GLOBAL_FIELDS): the ship's seven model coefficients, course0, horizon,
+V0, Ds (the risk network's input), the zone centre offset F/Ld, the corner smoothing delta (m),
+t_ref (s) and the Lipschitz fraction. Each slot holds a target's TARGET_FIELDS (track, course,
+Ld, Wd, radius, one-hot shape, back-off, containing-circle radius); each cheap-row entry her
+BALL_FIELDS. The structural key is (target count, slot counts, final_course, the scale hook,
+jit): one built solver serves every scenario with the same grid, target count and risk hook.
 """
 
 from __future__ import annotations
@@ -45,6 +47,9 @@ TARGET_FIELDS = ("x0_m", "y0_m", "vx_ms", "vy_ms", "course_rad", "ld_m", "wd_m",
 the largest risk scale, smoothing included (the cheap tier's bound, before the back-off)."""
 BALL_FIELDS = ("x0_m", "y0_m", "vx_ms", "vy_ms", "speed_ms", "radius_m")
 """Per-target data of the aggregated cheap row: track, speed and the containing circle's radius plus back-off."""
+T_MAX_FACTOR = 4.0
+"""Largest final time, in units of the straight run's horizon / V0 (2 made shooting's cold starts worse: 228
+against 93 iterations on many34_ds03, and Table 1 still failed)."""
 REST_KAPPA_KM = 0.2
 REST_DUMMY_KM = 20.0
 X_SCALE = (1e4, 1e4, 1.0, 1e-2, 10.0, 1e3)
@@ -201,7 +206,7 @@ def target_parameters(problem, backoff_m, delta_m: float) -> np.ndarray:
 def bounds(problem, rpm_mode: str = "free", T_guess_s: float | None = None) -> Bounds:
     """Numeric bounds of the ship's NLP: rudder, rpm ("free" within the limits, or "hold" at the initial
     rpm), yaw rate and speed limits at every state point, the fixed initial state, and a generous
-    final-time box [0.5 horizon / V_max, 4 horizon / V0]."""
+    final-time box [0.5 horizon / V_max, max(T_MAX_FACTOR horizon / V0, 1.5 T_guess)]."""
     b = problem.bounds
     inf = np.inf
     if rpm_mode == "hold":
@@ -211,7 +216,7 @@ def bounds(problem, rpm_mode: str = "free", T_guess_s: float | None = None) -> B
     else:
         raise ValueError(f"rpm_mode must be 'free' or 'hold', not {rpm_mode!r}")
     t_min = 0.5 * problem.horizon_m / b.speed_max_ms
-    t_max = 4.0 * problem.horizon_m / problem.speed0_ms
+    t_max = T_MAX_FACTOR * problem.horizon_m / problem.speed0_ms
     if T_guess_s is not None and np.isfinite(T_guess_s):
         t_max = max(t_max, 1.5 * T_guess_s)
     return Bounds(

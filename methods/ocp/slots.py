@@ -55,9 +55,12 @@ def clearances(X_pp: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def assign_slots(X_pp: np.ndarray, q: np.ndarray, qb: np.ndarray, n_slots: int, n_rest: int,
-                 near_m: float, keep: np.ndarray | None = None) -> SlotAssignment:
+                 near_m: float, keep: np.ndarray | None = None, extra_backoff: np.ndarray | None = None
+                 ) -> SlotAssignment:
     """Fill every point's slots with its nearest targets (clearance < near_m) and its cheap row with the
-    next ones (clearance < FAR_M). keep (n_pp, J) bool: pairs slotted before keep priority while near."""
+    next ones (clearance < FAR_M). keep (n_pp, J) bool: pairs slotted before keep priority while near.
+    extra_backoff (n_pp, J), metres: added to the back-off of the slot holding target j at point i (the
+    planner's local repairs)."""
     q = np.asarray(q, float).reshape(-1, len(TARGET_FIELDS))
     clr = clearances(X_pp, q)
     N, J = clr.shape
@@ -75,6 +78,8 @@ def assign_slots(X_pp: np.ndarray, q: np.ndarray, qb: np.ndarray, n_slots: int, 
         on = np.isfinite(prio[rows, j])
         slot_on[:, s] = on
         slot_q[:, s] = np.where(on[:, None], q[j], 0.0)
+        if extra_backoff is not None:
+            slot_q[:, s, tidx("backoff_m")] += np.where(on, extra_backoff[rows, j], 0.0)
         slotted[rows[on], j[on]] = True
     rest_q = np.tile(np.asarray(EMPTY_BALL, float), (N, n_rest, 1))
     rested = np.zeros((N, J), dtype=bool)
@@ -91,14 +96,14 @@ def assign_slots(X_pp: np.ndarray, q: np.ndarray, qb: np.ndarray, n_slots: int, 
 
 
 def refill(prev: SlotAssignment, X_pp: np.ndarray, q: np.ndarray, qb: np.ndarray, n_slots: int,
-           n_rest: int, near_m: float) -> SlotAssignment | None:
+           n_rest: int, near_m: float, extra_backoff: np.ndarray | None = None) -> SlotAssignment | None:
     """A new assignment when the states X_pp come within near_m / 2 of a target without a slot at some
     point, or within near_m of one without any constraint there; None when the assignment can stay."""
     clr = clearances(X_pp, q)
     trigger = ((~prev.slotted) & (clr < 0.5 * near_m)) | ((~prev.slotted) & (~prev.rested) & (clr < near_m))
     if not trigger.any():
         return None
-    new = assign_slots(X_pp, q, qb, n_slots, n_rest, near_m, keep=prev.slotted)
+    new = assign_slots(X_pp, q, qb, n_slots, n_rest, near_m, keep=prev.slotted, extra_backoff=extra_backoff)
     if np.array_equal(new.slotted, prev.slotted) and np.array_equal(new.rested, prev.rested):
         return None
     return new

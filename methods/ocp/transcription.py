@@ -319,9 +319,21 @@ class Transcription:
         return out
 
     # ------------------------------------------------------------------ solving
+    def warm_solver(self) -> ca.Function:
+        """The IPOPT solver for warm starts (built on first use from the same NLP): it starts from the given
+        primal-dual point with a small barrier parameter instead of pushing the iterate into the interior."""
+        if self.info.get("warm_solver") is None:
+            start = time.perf_counter()
+            opts = dict(self.solver_options)
+            opts.update(WARM_START)
+            self.info["warm_solver"] = make_solver(self.nlp, opts)
+            self.info["warm_build_time_s"] = time.perf_counter() - start
+        return self.info["warm_solver"]
+
     def solve(self, w0: np.ndarray, P: np.ndarray, b: Bounds, lam_g0: np.ndarray | None = None,
-              lam_x0: np.ndarray | None = None) -> NlpResult:
-        """Run IPOPT from the scaled guess ``w0`` with the parameter vector ``P`` and ``Bounds`` b."""
+              lam_x0: np.ndarray | None = None, warm: bool = False) -> NlpResult:
+        """Run IPOPT from the scaled guess ``w0`` with the parameter vector ``P`` and ``Bounds`` b
+        (``warm``: with the warm-start solver and the multipliers lam_g0, lam_x0)."""
         lbx, ubx = self.lbx_ubx(b)
         w0 = np.clip(np.asarray(w0, float), lbx, ubx)
         args = dict(x0=w0, p=np.asarray(P, float), lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
@@ -329,14 +341,15 @@ class Transcription:
             args["lam_g0"] = lam_g0
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
+        solver = self.warm_solver() if warm else self.solver
         start = time.perf_counter()
         error = ""
         try:
-            sol = self.solver(**args)
+            sol = solver(**args)
         except RuntimeError as exc:  # an evaluation error IPOPT could not recover from
             sol, error = None, str(exc).splitlines()[-1][:300]
         wall = time.perf_counter() - start
-        st = dict(self.solver.stats())
+        st = dict(solver.stats())
         if sol is None:
             return NlpResult(np.full(self.n_w, np.nan), np.full(self.n_g, np.nan), np.full(self.n_g, np.nan),
                              np.full(self.n_w, np.nan), math.nan, "Exception", int(st.get("iter_count", 0)), wall,
@@ -407,7 +420,9 @@ class NlpBuilder:
             slot = ca.Function.conditional("slot", [empty], m.path_slot)
             Qs = ca.MX.sym("slot_q", m.nq, n_pp * m.n_slots)
             on = ca.MX.sym("slot_on", 1, n_pp * m.n_slots)
-            c = slot.map(n_pp).map(m.n_slots)(on, X_pp, Qs, self.P_global, dt_row)
+            # one flat map over (slot, point): slots outer, points inner
+            c = slot.map(n_pp * m.n_slots)(on, ca.repmat(X_pp, 1, m.n_slots), Qs, self.P_global,
+                                           ca.repmat(dt_row, 1, m.n_slots))
             row0 = self.n_g
             self.constraint("path_slots", c / m.path_scale, "path", 0.0, np.inf, m.path_scale)
             slot_rows = row0 + np.arange(n_pp * m.n_slots).reshape(m.n_slots, n_pp).T
@@ -486,6 +501,18 @@ def cached(key: tuple, build: Callable[[], Transcription]) -> tuple[Transcriptio
 def clear_cache() -> None:
     """Forget every built solver (tests use it to measure build times)."""
     _CACHE.clear()
+
+
+WARM_START: dict[str, Any] = {
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-6,
+    "warm_start_bound_frac": 1e-6,
+    "warm_start_slack_bound_push": 1e-6,
+    "warm_start_slack_bound_frac": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+    "mu_init": 1e-4,
+}
+"""IPOPT settings of a re-solve from a previous primal-dual solution (slot refills, repairs)."""
 
 
 def make_solver(nlp: dict, options: dict[str, Any]) -> ca.Function:
