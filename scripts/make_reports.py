@@ -41,6 +41,11 @@ ABS_TOL = {
     "t_opt_s": 0.5, "J_s": 0.5, "d_nm": 1e-3, "hamiltonian_spread": 1e-2,
     "track_J_s": 1.0, "track_arrival_diff_s": 1.0,
 }
+REL_TOL = {
+    # IPOPT's iteration count is exact on one machine; another CPU's rounding can add or save a few
+    # iterations on the same path (the result stays within the tolerances above).
+    "iterations": (2, 0.1),
+}
 DEFAULT_ABS, DEFAULT_REL = 1e-3, 1e-3
 """Other float columns: |a - b| <= 1e-3 + 1e-3 |b| (distances in nm, margins in m, errors in m)."""
 
@@ -59,6 +64,9 @@ def _close(col: str, a, b) -> bool:
         return str(a) == str(b)
     if math.isnan(fa) or math.isnan(fb):
         return math.isnan(fa) and math.isnan(fb)
+    if col in REL_TOL:
+        absolute, relative = REL_TOL[col]
+        return abs(fa - fb) <= absolute + relative * abs(fb)
     tol = ABS_TOL.get(col, DEFAULT_ABS + DEFAULT_REL * abs(fb))
     return abs(fa - fb) <= tol
 

@@ -83,3 +83,17 @@ def test_failed_run_is_a_row(tmp_path):
     prepare_output(tmp_path / "f")
     (res,) = run_comparison(specs, tmp_path / "f", progress=False)
     assert res.row["status"] == "failed" and res.row["safe"] is False and res.row["message"]
+
+
+def test_collocation_rows_carry_the_certificate_and_its_figure(tmp_path):
+    specs = build_specs(SCEN, ["collocation"], ["ellipse"], track_rule="zn-classic",
+                        options={"collocation": {"n_intervals": 20, "jit": "off"}})
+    prepare_output(tmp_path, force=True)
+    results = run_comparison(specs, tmp_path, progress=False)
+    write_tables(results, tmp_path)
+    comparison_report(results, specs, tmp_path)
+    df = pd.read_csv(tmp_path / "results.csv")
+    assert df["safe"].all()
+    assert df["hamiltonian_spread"].notna().all() and df["hamiltonian_arc_spread"].notna().all()
+    assert "figures/hamiltonian.png" in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "figures" / "hamiltonian.png").stat().st_size > 1000

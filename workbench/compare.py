@@ -95,6 +95,7 @@ def _row_from(spec: RunSpec, plan, track, problem) -> dict[str, Any]:
         "t_opt_s": plan.t_opt_s, "d_nm": m_to_nm(plan.deviation_m), "J_s": plan.J_s,
         "solve_time_s": plan.solve_time_s, "build_time_s": plan.build_time_s,
         "iterations": plan.iterations, "hamiltonian_spread": plan.stats.get("hamiltonian_spread", math.nan),
+        "hamiltonian_arc_spread": plan.stats.get("hamiltonian_arc_spread", math.nan),
         "n_violations": len(v.get("violated_targets", [])),
         "violated_targets": " ".join(str(i) for i in v.get("violated_targets", [])),
         "message": plan.message,

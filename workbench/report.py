@@ -61,6 +61,7 @@ RESULT_COLUMNS = [
     ("t_opt_s", "t_opt (min)", lambda v: v / 60.0), ("d_nm", "d (nm)", None), ("J_s", "J (s)", None),
     ("min_distance_nm", "min dist (nm)", None), ("solve_time_s", "solve (ms)", lambda v: 1000 * v),
     ("iterations", "iter", None), ("hamiltonian_spread", "H spread", None),
+    ("hamiltonian_arc_spread", "H arc spread", None),
     ("track_safe", "tracked safe", None), ("track_xte_max_m", "XTE max (m)", None),
     ("track_min_distance_nm", "tracked min dist (nm)", None),
 ]
@@ -76,7 +77,8 @@ def results_table(df) -> tuple[list[str], list[list[str]]]:
             v = r[key]
             if isinstance(v, float) and not math.isnan(v) and f is not None:
                 v = f(v)
-            digits = 3 if key in ("d_nm", "min_distance_nm", "track_min_distance_nm", "hamiltonian_spread") else 1
+            digits = 3 if key in ("d_nm", "min_distance_nm", "track_min_distance_nm", "hamiltonian_spread",
+                                       "hamiltonian_arc_spread") else 1
             row.append(_fmt(v.item() if hasattr(v, "item") else v, digits))
         rows.append(row)
     return head, rows
@@ -190,13 +192,14 @@ def build_figures(df, results, out_dir: Path, scenario, problems: dict) -> list[
     fig.tight_layout()
     figs.append(Figure("criterion_and_time", "Criterion J and solve time per method and shape.", _fig_bytes(fig)))
 
-    colloc = [p for (m, _s), p in plans.items() if p.stats.get("hamiltonian") is not None]
+    colloc = [p for (m, _s), p in plans.items() if p.stats.get("hamiltonian_series")]
     if colloc:
         fig, ax = plt.subplots(figsize=(8, 3.5))
         plot_hamiltonian(ax, colloc)
         fig.tight_layout()
         figs.append(Figure("hamiltonian", "Hamiltonian estimated from the NLP multipliers along the collocation "
-                           "solutions; for a free final time it should stay near zero.", _fig_bytes(fig)))
+                           "solutions; for a free final time it should stay near zero, with jumps "
+                           "where the path pivots on an active zone point (docs/ocp.md).", _fig_bytes(fig)))
     return figs
 
 

@@ -29,12 +29,13 @@ def plot_metric_bars(ax, df, metric: str, ylabel: str, log: bool = False):
 
 
 def plot_hamiltonian(ax, plans):
-    """The Hamiltonian estimate along each collocation solution (stats["hamiltonian"], stats["hamiltonian_t_s"])."""
+    """The Hamiltonian estimate H (dimensionless) against time (min) along each plan that carries one
+    (``stats["hamiltonian_series"] = {"t_s": [...], "H": [...]}``, the CasADi methods); returns the lines."""
     lines = []
     for plan in plans:
-        h = plan.stats.get("hamiltonian")
-        t = plan.stats.get("hamiltonian_t_s")
-        if h is None or t is None:
+        series = plan.stats.get("hamiltonian_series") or {}
+        h, t = series.get("H"), series.get("t_s")
+        if not h or not t:
             continue
         lines.append(ax.plot(np.asarray(t, float) / 60.0, np.asarray(h, float), label=f"{plan.method}/{plan.shape}")[0])
     ax.axhline(0.0, color="0.6", lw=0.8)
