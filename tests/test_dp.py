@@ -156,3 +156,79 @@ def test_a_move_that_fails_the_final_recheck_is_replaced(table1_problem, monkeyp
     assert second.J_s >= first.J_s - 1e-9
     k = int(np.searchsorted(first.t_s, t_clip))
     assert not np.allclose(second.x_m[: k + 1], first.x_m[: k + 1], atol=1.0)  # the path changed by then
+
+
+def test_batched_fine_recheck_equals_the_per_target_recheck(table1_problem):
+    """``fine_violations`` fills the near intervals of every target and checks all their points in one call:
+    the same clipped times and targets as filling and checking target by target (``fine_points``,
+    ``ZoneChecker.inside``), here with clearances large enough for the chosen path to clip zones."""
+    from methods.dp.trajectory import fine_points, fine_violations
+    from methods.dp.zones import ZoneChecker
+
+    states = DynamicProgramming().solve(table1_problem).states
+    for clearance in (6.0, 300.0):
+        checker = ZoneChecker(table1_problem, clearance)
+        t = states[:, 5]
+        want = []
+        for j in range(checker.n_targets):
+            d = checker.distance(j, t, states[:, 0], states[:, 1])
+            rel = (np.maximum(states[:-1, 4], states[1:, 4]) + checker.speed[j]) * np.diff(t)
+            near = np.flatnonzero(0.5 * (d[:-1] + d[1:] - rel) < checker.reach_m[j])
+            if near.size:
+                pts = fine_points(states, 2.0 / float(states[:, 4].max() + checker.speed[j]), near)
+                hit = checker.inside(j, pts[:, 5], pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 4])
+                want += [(float(tt), j) for tt in pts[hit, 5]]
+        times, targets = fine_violations(checker, states, 2.0)
+        assert sorted(zip(times.tolist(), targets.tolist(), strict=True)) == sorted(want)
+        assert (len(want) > 0) == (clearance > 100.0)
+
+
+def test_subgroup_boxes_contain_their_moves(table1_problem):
+    """The checks' first screen uses one reach box per (speed, heading) and subgroup of moves: each box holds
+    all samples of its moves, their longest duration, and the subgroups partition the moves of the origin."""
+    _, table, lay = DynamicProgramming(maneuver="course+speed").lattice(table1_problem)
+    from methods.dp.layout import SUBS
+
+    assert np.array_equal(np.sort(lay.sub_moves), np.arange(table.n_moves))
+    for sid in range(lay.n_groups * SUBS):
+        for q in lay.sub_moves[lay.sub_start[sid]:lay.sub_start[sid + 1]]:
+            assert table.k_from[q] * (lay.n_groups // (table.k_from.max() + 1)) + table.m_from[q] == sid // SUBS
+            sl = slice(table.start[q], table.start[q + 1])
+            box = lay.sub_box[sid]
+            assert table.along_m[sl].max() <= box[0] and table.duration_s[q] <= box[3]
+            assert box[1] <= table.cross_m[sl].min() and table.cross_m[sl].max() <= box[2]
+
+
+def _many34():
+    from conftest import ROOT
+    from workbench.scenario import load_scenario
+
+    return compile_problem(load_scenario(ROOT / "scenarios" / "many34_ds03.toml"), "ellipse")
+
+
+@pytest.mark.parametrize("case", ["table1", "table1_strict", "many34", "blocked"])
+def test_all_targets_at_once_equals_one_target_at_a_time(case, table1_problem, make_problem, monkeypatch):
+    """A stage's checks run over all targets at once (small stages) or target by target (large stages,
+    ``checks.BATCH_PAIRS``); forced either way, the recursion penalises the same moves: the same J (to
+    1e-9 s), path and status, including where penalties decide."""
+    import methods.dp.checks as checks
+
+    if case == "blocked":
+        problem = make_problem([{"id": 3, "bearing_deg": 0.0, "distance_nm": 5.0, "course_deg": 0.0,
+                                 "speed_kn": 0.0}], conditions={"visibility": "good", "safe_distance_nm": 2.0})
+    else:
+        problem = _many34() if case == "many34" else table1_problem
+    opts = {"many34": dict(mesh_nm=2.0), "blocked": dict(mesh_nm=2.0, heading_step_deg=10.0, band_nm=2.0)}
+    method = DynamicProgramming(strict=case == "table1_strict", **opts.get(case, {}))
+    plans = []
+    for limit in (10**9, 0):
+        monkeypatch.setattr(checks, "BATCH_PAIRS", limit)
+        plans.append(method.solve(problem))
+    batched, single = plans
+    assert batched.stats["move_target_checks"] > 0
+    assert batched.stats["J_dp_s"] == pytest.approx(single.stats["J_dp_s"], abs=1e-9)
+    assert batched.status is single.status
+    np.testing.assert_array_equal(batched.x_m, single.x_m)
+    np.testing.assert_array_equal(batched.t_s, single.t_s)
+    if case == "blocked":
+        assert batched.stats["penalised_moves_on_path"] >= 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from methods.dp.zones import ZoneChecker, curvature_radius
+from methods.dp.zones import INSIDE, OUTSIDE, UNDECIDED, ZoneChecker, curvature_radius
 from workbench.problem import compile_problem, unit_scale
 
 
@@ -67,3 +67,43 @@ def test_curvature_radii(table1):
     assert curvature_radius(circle) == circle.radius_m
     assert curvature_radius(ellipse) == pytest.approx((ellipse.wd_m / 2) ** 2 / (ellipse.ld_m / 2))
     assert curvature_radius(compile_problem(table1, "hexagon").targets[0]) == 0.0
+
+
+@pytest.mark.parametrize("shape", ["circle", "ellipse", "hexagon", "parabola"])
+def test_pair_margins_equal_the_problems_margin_columns(table1, shape):
+    """``Problem.pair_margins`` (one target per state, all targets in one call) gives the full problem's
+    margins of those (state, target) pairs, and with a fixed scale times a factor the one-target copies'."""
+    problem = compile_problem(table1, shape)
+    checker = ZoneChecker(problem, clearance_m=12.0)
+    t, x, y, psi, v = _points(problem, n=3000, seed=4)
+    j = np.random.default_rng(5).integers(problem.n_targets, size=t.size)
+    full = problem.margins(t, x, y, psi, v)[np.arange(t.size), j]
+    np.testing.assert_allclose(problem.pair_margins(j, t, x, y, psi, v), full, rtol=1e-12, atol=1e-12)
+    lo = problem.pair_margins(j, t, x, y, psi, v, scale=checker.factor[j])
+    real = problem.pair_margins(j, t, x, y, psi, v, factor=checker.factor[j])
+    for k in range(problem.n_targets):
+        m = j == k
+        np.testing.assert_array_equal(lo[m], checker.copies(k)[0].margins(t[m], x[m], y[m], psi[m], v[m])[:, 0])
+        np.testing.assert_allclose(real[m], checker.margins(k, t[m], x[m], y[m], psi[m], v[m]), rtol=1e-12, atol=1e-12)
+    assert problem.pair_margins(j[:0], t[:0], x[:0], y[:0], psi[:0], v[:0]).shape == (0,)
+
+
+@pytest.mark.parametrize("shape", ["circle", "ellipse", "hexagon", "parabola"])
+@pytest.mark.parametrize("scale", [None, unit_scale])
+def test_batched_inside_equals_the_per_target_inside(table1, shape, scale):
+    """``classify`` + ``risk_inside`` (``inside_pairs``: the states of all targets in one call per bound)
+    decide every (state, target) pair as ``inside`` does target by target; the bounds are sound."""
+    problem = compile_problem(table1, shape, scale=scale)
+    checker = ZoneChecker(problem, clearance_m=12.0)
+    t, x, y, psi, v = _points(problem, n=4000, seed=6)
+    j = np.random.default_rng(7).integers(problem.n_targets, size=t.size)
+    got = checker.inside_pairs(j, t, x, y, psi, v)
+    code = checker.classify(j, t, x, y, psi, v)
+    for k in range(problem.n_targets):
+        m = j == k
+        np.testing.assert_array_equal(got[m], checker.inside(k, t[m], x[m], y[m], psi[m], v[m]))
+    real = np.array([checker.margins(int(k), t[i:i + 1], x[i:i + 1], y[i:i + 1], psi[i:i + 1], v[i:i + 1])[0]
+                     for i, k in enumerate(j)]) < 0.0
+    assert got.any() and not got.all()
+    assert real[code == INSIDE].all() and not real[code == OUTSIDE].any()
+    assert (code == UNDECIDED).any() == (scale is None)

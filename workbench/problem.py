@@ -159,6 +159,47 @@ class Problem:
             )
         return out
 
+    def pair_margins(self, index, t, x, y, psi, v, scale=None, factor=None) -> np.ndarray:
+        """Implicit margins g (n,) of many (own-ship state, target) pairs at once: target ``index[k]`` at state k.
+
+        index : int array (n,) of target indices; t, x, y, psi, v : arrays (n,) (s, m, m, rad, m/s).
+        scale : None (the problem's scale hook at each pair's relative state) or fixed scales, (n,) or a float.
+        factor : None or (n,) (or a float) multiplying the scale.
+
+        The same arithmetic, element by element, as ``margins`` (``margins(t, x, y, psi, v)[k, index[k]]``
+        when ``scale`` and ``factor`` are None), without computing the other targets' columns: one call
+        for the states of many targets, as the DP's zone checks need.
+        """
+        ta = self._arrays
+        index = np.asarray(index, dtype=np.intp).reshape(-1)
+        t, x, y, psi, v = (np.asarray(a, float).reshape(-1) for a in (t, x, y, psi, v))
+        out = np.empty(index.shape)
+        if index.size == 0:
+            return out
+        x0, y0 = ta["x0_m"].take(index), ta["y0_m"].take(index)
+        vx, vy = ta["vx_ms"].take(index), ta["vy_ms"].take(index)
+        if scale is None:
+            s = self.scale(x0 + vx * t - x, y0 + vy * t - y, vx - v * np.sin(psi), vy - v * np.cos(psi), self.ds_m)
+            s = np.broadcast_to(np.asarray(s, float), index.shape)
+        else:
+            s = np.broadcast_to(np.asarray(scale, float), index.shape)
+        if factor is not None:
+            s = s * factor
+        dx = x - (x0 + vx * t)
+        dy = y - (y0 + vy * t)
+        shapes, code = self._shape_codes
+        for c, shape in enumerate(shapes):
+            if len(shapes) == 1:
+                sel, j = slice(None), index
+            else:
+                sel = np.flatnonzero(code[index] == c)
+                if sel.size == 0:
+                    continue
+                j = index[sel]
+            out[sel] = margin(shape, dx[sel], dy[sel], ta["course_rad"].take(j), ta["ld_m"].take(j), ta["wd_m"].take(j),
+                              ta["radius_m"].take(j), s[sel], self.domain_params.centre_offset)
+        return out
+
     def margin_expr(self, j: int, t, x, y, psi, v):
         """CasADi (or numpy scalar) expression of target j's implicit margin at one state."""
         tg = self.targets[j]
@@ -183,6 +224,19 @@ class Problem:
         if cached is None:
             cached = self.target_arrays()
             object.__setattr__(self, "_arrays_cache", cached)
+        return cached
+
+    @property
+    def _shape_codes(self) -> tuple[tuple[Shape, ...], np.ndarray]:
+        """(the shapes present, (J,) position of each target's shape in that tuple), cached."""
+        cached = self.__dict__.get("_codes_cache")
+        if cached is None:
+            shapes = tuple(self._shape_columns)
+            code = np.zeros(self.n_targets, dtype=np.intp)
+            for c, shape in enumerate(shapes):
+                code[self._shape_columns[shape]] = c
+            cached = (shapes, code)
+            object.__setattr__(self, "_codes_cache", cached)
         return cached
 
     @property

@@ -1,17 +1,28 @@
-"""Zone checks of the moves leaving one stage, vectorised over states, moves and samples.
+"""Zone checks of the moves leaving one stage, vectorised over states, moves, targets and samples.
 
 When stage n is final, each of its reachable states is screened against every target: the box
 of everything the moves from the state can reach (along x across) must meet the box swept by
-the target's zone reach over the moves' longest duration. Surviving (state, target) pairs are
+the target's zone reach over the moves' longest duration; the surviving (state, target) pairs
+are screened again with the boxes of four subgroups of the state's moves (``Layout.sub_box``:
+one-stage and longer moves, to port or straight on and to starboard). Surviving pairs are
 expanded to (move, target) pairs, and each move's relative path is bounded by its chord (straight
 at constant velocity between the move's ends; the samples are at most ``Layout.dev_m`` from the
 chord point of their time): the time interval in which the chord is inside the zone's bounding
 box (target frame, grown by ``dev_m``) selects the samples to evaluate. Of those, the target's
 check samples (``check_samples``: every k-th sample and the arrival node, k the target's check
-stride) are tested with ``ZoneChecker.inside`` at their own times, in two rounds (every 4th
-first; the rest only for moves not yet found inside, since one sample inside a zone is enough).
-Every screen is conservative: a sample it skips is outside the zone's bounding box at any risk
-scale, so the result is that of testing every check sample.
+stride) inside her bounding box are tested at their own times, in two rounds (every 8th first;
+the rest only for moves not yet found inside, since one sample inside a zone is enough). Every
+screen is conservative: a sample it skips is outside the zone's bounding box at any risk scale,
+so the result is that of testing every check sample.
+
+All targets at once. At the default mesh a stage has a few hundred (state, target) pairs and the
+cost is mostly per numpy call, so the pairs of all targets go through the screens together and
+each round's samples through one ``ZoneChecker.classify`` call (the constant-scale risk bounds)
+and one ``ZoneChecker.risk_inside`` call (the risk network, only at the samples the bounds leave
+undecided, on moves not yet known to enter some zone). A stage with more than ``BATCH_PAIRS``
+pairs (finer meshes) is checked one target at a time instead (``_check_target``, with
+``ZoneChecker.inside``): there the arrays are large and the target's data as scalars beat
+gathering it per move and sample. Both give the same penalised moves (tested).
 
 Check stride. Between two check samples the relative path (length l) can dip into a smooth
 convex zone by at most about l^2 / (8 rho), rho the smallest curvature radius of its boundary;
@@ -28,13 +39,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .grid import Grid
-from .layout import edge_id
+from .layout import SUBS, edge_id
 from .moves import MoveTable
+from .zones import INSIDE, UNDECIDED
 
-ROUND_STRIDE = 4
-"""First check round: every 4th sample of a move's interval; the second round checks the rest of the
-moves that the first did not penalise (a move needs only one sample inside a zone)."""
-
+ROUND_STRIDES = (8, 1)
+"""Check rounds: the first checks every 8th check sample of a move's interval and its arrival node, the
+next the rest of the moves that the first did not penalise (a move needs only one sample inside a zone)."""
+TARGET_ROUND_STRIDE = 4
+"""The first round's stride of the one-target-at-a-time path (every 4th, then the rest)."""
+BATCH_PAIRS = 600
+"""Stages with at most this many (state, target) pairs after the first screen check all targets at once
+(the per-call overhead of numpy and the risk network dominates there: the default mesh); larger stages
+(finer meshes) one target at a time, where scalar target data beat gathering it per move and sample."""
 
 
 class TargetGeometry:
@@ -54,6 +71,10 @@ class TargetGeometry:
         self.ea = np.column_stack([np.cos(rel), np.sin(rel)])  # target course direction in (along, cross)
         self.ec = np.column_stack([-np.sin(rel), np.cos(rel)])  # her starboard
         self.box = checker.box_m  # (J, 4): a_lo, a_hi, c_lo, c_hi
+        # the same as contiguous columns (J,), for gathers per entry and sample
+        self.ea0, self.ea1 = self.ea[:, 0].copy(), self.ea[:, 1].copy()
+        self.ec0, self.ec1 = self.ec[:, 0].copy(), self.ec[:, 1].copy()
+        self.b_alo, self.b_ahi, self.b_clo, self.b_chi = (self.box[:, i].copy() for i in range(4))
         # check stride per target: a chord between checked samples (relative motion l) dips at most
         # l^2 / (8 rho) into a zone whose boundary curvature radius is >= rho; keep that below half the
         # clearance, l <= sqrt(4 rho C), with l = (V_own + V_j) k dt
@@ -122,8 +143,15 @@ def check_from_stage(n, grid, table, lay, checker, geo, c_row, t_row, pending, c
 
 
 def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found) -> None:
-    """Check the moves leaving states ``fin`` of stage n; append (owner state, dest stage, edge id) of the
-    penalised ones to the three lists of ``found``."""
+    """Check the moves leaving states ``fin`` of stage n against every target; append (owner state, dest
+    stage, edge id) of the penalised moves (each once) to the three lists of ``found``.
+
+    All targets at once: the (state, target) pairs that pass the reach-box screen are expanded to
+    (move, target) entries, screened by the move's chord, expanded to the check samples in the chord's
+    window, and the samples inside a target's bounding box are classified with the risk bounds in one
+    ``ZoneChecker.classify`` call; the risk network is evaluated (``ZoneChecker.risk_inside``, two rounds)
+    only at undecided samples of moves not yet known to enter some zone.
+    """
     n_lat = grid.n_lateral
     km, i_s = fin // n_lat, fin % n_lat
     t_s = t_row[fin]
@@ -140,24 +168,155 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
     near = ((np.maximum(ta1, ta2) + r > along) & (np.minimum(ta1, ta2) - r < along + box[:, 0:1])
             & (np.maximum(tc1, tc2) + r > (cross + box[:, 1])[:, None])
             & (np.minimum(tc1, tc2) - r < (cross + box[:, 2])[:, None]))
-    if not near.any():
+    pf, pj = np.nonzero(near)
+    if pf.size == 0:
         return
-    counters["state_target_pairs"] += int(near.sum())
-    for j in np.flatnonzero(near.any(axis=0)):
-        f_idx = np.flatnonzero(near[:, j])
-        res = _check_target(int(j), n, grid, table, lay, checker, geo, f_idx, km, i_s, t_s, along, cross,
-                            counters)
-        if res is not None:
-            f_bad, dest, eid = res
-            found[0].append(fin[f_bad])
-            found[1].append(dest)
-            found[2].append(eid)
+    if pf.size > BATCH_PAIRS:  # a large stage: one target at a time, each with scalar target data
+        counters["state_target_pairs"] += int(pf.size)
+        for j in np.flatnonzero(near.any(axis=0)):
+            res = _check_target(int(j), n, grid, table, lay, checker, geo, np.flatnonzero(near[:, j]), km, i_s,
+                                t_s, along, cross, counters)
+            if res is not None:
+                found[0].append(fin[res[0]])
+                found[1].append(res[1])
+                found[2].append(res[2])
+        return
+    # the same for the near pairs with the reach box of each subgroup of the state's moves (``Layout.sub_box``)
+    subs = km[pf][:, None] * SUBS + np.arange(SUBS)  # (P, SUBS)
+    sb = lay.sub_box[subs]
+    ts = t_s[pf][:, None]
+    t_end = ts + sb[..., 3]
+    a0, va, c0, vc = geo.a0[pj][:, None], geo.va[pj][:, None], geo.c0[pj][:, None], geo.vc[pj][:, None]
+    ta1, ta2, tc1, tc2 = a0 + va * ts, a0 + va * t_end, c0 + vc * ts, c0 + vc * t_end
+    r = geo.reach[pj][:, None]
+    xc = cross[pf][:, None]
+    near = ((np.maximum(ta1, ta2) + r > along) & (np.minimum(ta1, ta2) - r < along + sb[..., 0])
+            & (np.maximum(tc1, tc2) + r > xc + sb[..., 1]) & (np.minimum(tc1, tc2) - r < xc + sb[..., 2])
+            & (lay.sub_start[subs + 1] > lay.sub_start[subs]))
+    p_i, s_i = np.nonzero(near)
+    if p_i.size == 0:
+        return
+    pc_, pj = pf[p_i] * SUBS + s_i, pj[p_i]  # (state x subgroup, target) pairs
+    counters["state_target_pairs"] += int(pc_.size)
+    # the moves of the (state, subgroup) combinations with a near target, kept when they end on the
+    # lattice: "state-moves"
+    mark = np.zeros(fin.size * SUBS, dtype=bool)
+    mark[pc_] = True
+    combos = np.flatnonzero(mark)
+    fs = combos // SUBS
+    sid = km[fs] * SUBS + combos % SUBS
+    k0 = lay.sub_start[sid]
+    cnt = lay.sub_start[sid + 1] - k0
+    pos = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    sm_f = np.repeat(fs, cnt)
+    sm_c = np.repeat(combos, cnt)
+    sm_q = lay.sub_moves[np.repeat(k0, cnt) + pos]
+    sm_dest = i_s[sm_f] + table.dk[sm_q]
+    keep = (sm_dest >= 0) & (sm_dest < n_lat) & (n + table.span[sm_q] <= grid.n_stages)
+    sm_f, sm_q, sm_dest, sm_c = sm_f[keep], sm_q[keep], sm_dest[keep], sm_c[keep]
+    sm_cnt = np.bincount(sm_c, minlength=fin.size * SUBS)
+    sm_start = np.cumsum(sm_cnt) - sm_cnt
+    # (move, target) entries: every pair's state-moves
+    cnt = sm_cnt[pc_]
+    e_sm = np.repeat(sm_start[pc_] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))
+    j_e = np.repeat(pj, cnt)
+    q, f_e = sm_q[e_sm], sm_f[e_sm]
+    # each move's chord relative to the target, in her frame, against her box grown by the move's dev
+    # (what depends on the pair only is computed per pair and repeated over its moves)
+    f_p = pc_ // SUBS
+    ts = t_s[f_p]
+    va, vc = geo.va[pj], geo.vc[pj]
+    da = along - (geo.a0[pj] + va * ts)
+    dc = cross[f_p] - (geo.c0[pj] + vc * ts)
+    ea0, ea1, ec0, ec1 = geo.ea0[pj], geo.ea1[pj], geo.ec0[pj], geo.ec1[pj]
+    p1, p2 = np.repeat(da * ea0 + dc * ea1, cnt), np.repeat(da * ec0 + dc * ec1, cnt)
+    va, vc, ea0, ea1, ec0, ec1 = (np.repeat(a, cnt) for a in (va, vc, ea0, ea1, ec0, ec1))
+    wa = lay.chord_ms[q, 0] - va
+    wc = lay.chord_ms[q, 1] - vc
+    dev = lay.dev_m[q]
+    dur = table.duration_s[q]
+    bx = [np.repeat(geo.box[pj, i], cnt) for i in range(4)]
+    lo1, hi1 = _slab(p1, wa * ea0 + wc * ea1, bx[0] - dev, bx[1] + dev, dur)
+    lo2, hi2 = _slab(p2, wa * ec0 + wc * ec1, bx[2] - dev, bx[3] + dev, dur)
+    lo, hi = np.maximum(lo1, lo2), np.minimum(hi1, hi2)
+    hit = np.flatnonzero(lo <= hi)
+    if hit.size == 0:
+        return
+    q, f_e, j_e, e_sm, lo, hi = q[hit], f_e[hit], j_e[hit], e_sm[hit], lo[hit], hi[hit]
+    counters["move_target_checks"] += int(q.size)
+    # the samples (never the start) whose times fall in [lo, hi]
+    off = q * lay.key_stride
+    s_lo = np.maximum(np.searchsorted(lay.key, off + lo, side="left"), table.start[q] + 1)
+    n_smp = np.maximum(np.searchsorted(lay.key, off + hi, side="right") - s_lo, 0)
+    # target j's check samples of move q (``check_samples``) that fall in [s_lo, s_hi): sample
+    # b + l k for l = l_lo..l_hi (b = the move's first sample after its start, k the target's stride),
+    # and the move's last sample (its arrival node) when it is off that comb. Two rounds: l % 4 == 0
+    # and the arrival first, then the others only for moves not yet penalised (one inside is enough).
+    k = geo.stride[j_e]
+    b = table.start[q] + 1
+    s_hi = s_lo + n_smp
+    l_lo = -((b - s_lo) // k)  # ceil((s_lo - b) / k)
+    l_hi = (s_hi - 1 - b) // k
+    last = table.start[q + 1] - 1
+    extra = (last >= s_lo) & (last < s_hi) & ((last - b) % k != 0)
+    cross_e, ts_e = cross[f_e], t_s[f_e]
+    bad = np.zeros(sm_q.size, dtype=bool)
+    for rnd, stride in enumerate(ROUND_STRIDES):
+        if rnd == 0:  # l = stride * u, u = ceil(l_lo / stride) .. floor(l_hi / stride), then the arrival
+            u_lo = -((-l_lo) // stride)
+            n_comb = np.maximum(l_hi // stride - u_lo + 1, 0)
+            m_p = n_comb + extra
+            e = np.repeat(np.arange(q.size), m_p)
+            u = np.arange(e.size) - np.repeat(np.cumsum(m_p) - m_p, m_p)
+            ell = (u_lo[e] + u) * stride
+        else:  # the next comb's l, of the entries whose move is not yet penalised
+            live = np.flatnonzero(~bad[e_sm])
+            m_p = np.maximum(l_hi[live] - l_lo[live] + 1, 0)
+            e = np.repeat(live, m_p)
+            ell = l_lo[e] + np.arange(e.size) - np.repeat(np.cumsum(m_p) - m_p, m_p)
+            new = (ell % stride == 0) & (ell % ROUND_STRIDES[rnd - 1] != 0)
+            e, ell = e[new], ell[new]
+        if e.size == 0:
+            continue
+        si = np.where(ell > l_hi[e], last[e], b[e] + ell * k[e]) if rnd == 0 else b[e] + ell * k[e]
+        # the samples inside the target's bounding box (her frame) at the largest scale
+        jp = j_e[e]
+        t = ts_e[e] + table.tau_s.take(si)
+        pa = along + table.along_m.take(si)
+        pc = cross_e[e] + table.cross_m.take(si)
+        da = pa - (geo.a0.take(jp) + geo.va.take(jp) * t)
+        dc = pc - (geo.c0.take(jp) + geo.vc.take(jp) * t)
+        a = da * geo.ea0.take(jp) + dc * geo.ea1.take(jp)
+        c = da * geo.ec0.take(jp) + dc * geo.ec1.take(jp)
+        inb = np.flatnonzero((a >= geo.b_alo.take(jp)) & (a <= geo.b_ahi.take(jp))
+                             & (c >= geo.b_clo.take(jp)) & (c <= geo.b_chi.take(jp)))
+        counters["margin_evaluations"] += int(inb.size)
+        if inb.size == 0:
+            continue
+        si, jp, t, smp = si[inb], jp[inb], t[inb], e_sm[e[inb]]
+        x_p, y_p = grid.to_world(pa[inb], pc[inb])
+        psi = grid.course0_rad + table.psi_rad.take(si)
+        v = table.v_ms.take(si)
+        code = checker.classify(jp, t, x_p, y_p, psi, v)
+        bad[smp[code == INSIDE]] = True  # inside at any risk scale
+        # the risk network only where the bounds do not decide, on moves not yet known to enter a zone
+        sel = np.flatnonzero((code == UNDECIDED) & ~bad[smp])
+        if sel.size:
+            bad[smp[sel[checker.risk_inside(jp[sel], t[sel], x_p[sel], y_p[sel], psi[sel], v[sel])]]] = True
+    bad = np.flatnonzero(bad)
+    if bad.size == 0:
+        return
+    counters["penalised_moves"] += int(bad.size)
+    found[0].append(fin[sm_f[bad]])
+    found[1].append(n + table.span[sm_q[bad]])
+    found[2].append(edge_id(lay, sm_q[bad], sm_dest[bad]))
 
 
 def _check_target(j, n, grid, table, lay, checker, geo, f_idx, km, i_s, t_s, along, cross, counters):
     """Check the moves leaving states ``f_idx`` (indices into the stage's states being checked) against
-    target j. Returns (state index into ``f_idx``'s array, destination stage, edge id) of the moves that
-    enter her zone, or None."""
+    target j alone, with ``ZoneChecker.inside``: the path of large stages (see ``BATCH_PAIRS``). Returns
+    (state index into ``f_idx``'s array, destination stage, edge id) of the moves that enter her zone, or
+    None."""
     n_lat = grid.n_lateral
     k0 = lay.km_start[km[f_idx]]
     cnt = lay.km_start[km[f_idx] + 1] - k0
@@ -204,7 +363,7 @@ def _check_target(j, n, grid, table, lay, checker, geo, f_idx, km, i_s, t_s, alo
     ell = l_lo[pair_of] + np.arange(pair_of.size) - np.repeat(np.cumsum(m_p) - m_p, m_p)
     is_extra = extra[pair_of] & (ell > l_hi[pair_of])
     sample_all = np.where(is_extra, last[pair_of], b[pair_of] + ell * k)
-    first = is_extra | (ell % ROUND_STRIDE == 0)
+    first = is_extra | (ell % TARGET_ROUND_STRIDE == 0)
     bad = np.zeros(q.size, dtype=bool)
     for rnd in (0, 1):
         sel = np.flatnonzero(first) if rnd == 0 else np.flatnonzero(~first & ~bad[pair_of])
@@ -233,6 +392,7 @@ def _check_target(j, n, grid, table, lay, checker, geo, f_idx, km, i_s, t_s, alo
         return None
     counters["penalised_moves"] += int(bad.size)
     return f_e[bad], n + table.span[q[bad]], edge_id(lay, q[bad], i_dest[bad])
+
 
 
 def check_samples(table: MoveTable, q: int, stride: int) -> np.ndarray:

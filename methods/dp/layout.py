@@ -17,6 +17,11 @@ import numpy as np
 
 from .moves import MoveTable
 
+SUBS = 4
+"""Subgroups of the moves leaving one (speed, heading), each with its own reach box for the zone checks'
+first screen: one-stage moves to port or straight on, one-stage moves to starboard, and the same for
+the moves over more stages."""
+
 
 @dataclass(frozen=True, eq=False)
 class Layout:
@@ -51,6 +56,17 @@ class Layout:
     key_stride: float
     n_edges: int
     """Valid (slot, node) candidates per stage."""
+    sub_start: np.ndarray
+    """(K M SUBS + 1,) CSR offsets of the moves leaving each (speed, heading) by subgroup (``SUBS`` per origin:
+    one-stage moves to port or straight, one-stage to starboard, longer ones to port or straight, to starboard)."""
+    sub_moves: np.ndarray
+    """Moves sorted by origin (speed, heading), then subgroup."""
+    sub_box: np.ndarray
+    """(K M SUBS, 4): ``km_box`` of each subgroup's moves (zeros for an empty subgroup)."""
+    slot_src: np.ndarray
+    """(G, Qmax) origin group (k M + m) of each slot's move (0 on padding)."""
+    slot_span: np.ndarray
+    """(G, Qmax) stages of each slot's move (0 on padding)."""
 
 
 @functools.lru_cache(maxsize=32)
@@ -89,6 +105,18 @@ def layout(table: MoveTable, n_lateral: int, n_headings: int, n_speeds: int) -> 
             km_box[km, 1] = min(km_box[km, 1], table.cross_m[sl].min())
             km_box[km, 2] = max(km_box[km, 2], table.cross_m[sl].max())
             km_box[km, 3] = max(km_box[km, 3], table.duration_s[qq])
+    # the same boxes by subgroup: a tighter screen of the targets near each state's moves
+    sub = src_group * SUBS + 2 * (table.span > 1) + (table.m_to > table.m_from)
+    sub_order = np.argsort(sub, kind="stable")
+    sub_start = np.concatenate([[0], np.cumsum(np.bincount(sub, minlength=n_groups * SUBS))])
+    sub_box = np.zeros((n_groups * SUBS, 4))
+    for qq in range(table.n_moves):
+        sl = slice(table.start[qq], table.start[qq + 1])
+        bx = sub_box[sub[qq]]
+        bx[0] = max(bx[0], table.along_m[sl].max())
+        bx[1] = min(bx[1], table.cross_m[sl].min())
+        bx[2] = max(bx[2], table.cross_m[sl].max())
+        bx[3] = max(bx[3], table.duration_s[qq])
     last = table.start[1:] - 1
     chord = np.column_stack([table.along_m[last], table.cross_m[last]]) / table.duration_s[:, None]
     qs = np.repeat(np.arange(table.n_moves), table.n_samples)
@@ -96,7 +124,8 @@ def layout(table: MoveTable, n_lateral: int, n_headings: int, n_speeds: int) -> 
     dev_m = np.maximum.reduceat(dev, table.start[:-1])
     stride = float(table.duration_s.max()) + 10.0
     return Layout(n_groups, q_max, n_lateral, span_max, slot_q, rel, dur, dest, slot_of_q, km_start, km_order, km_box,
-                  chord, dev_m, table.tau_s + qs * stride, stride, int((~invalid).sum()))
+                  chord, dev_m, table.tau_s + qs * stride, stride, int((~invalid).sum()), sub_start, sub_order,
+                  sub_box, np.where(slot_q >= 0, src_km[:, 0, :], 0), np.where(slot_q >= 0, table.span[q[:, 0, :]], 0))
 
 
 def edge_id(lay: Layout, q, i_dest):

@@ -59,6 +59,15 @@ class Forward:
     stats: dict = field(default_factory=dict)
 
 
+def _bounds(grid: Grid, speed0_ms: float) -> tuple[np.ndarray, np.ndarray]:
+    """(N + 1, I) ``cost_to_go_bound`` of every stage, and the least J through each node (straight from the
+    start at V0, then that bound), for one forward pass."""
+    lb = np.array([cost_to_go_bound(grid, speed0_ms, n) for n in range(grid.n_stages + 1)])
+    c = grid.cross_m(np.arange(grid.n_lateral))
+    least = np.hypot(np.arange(grid.n_stages + 1)[:, None] * grid.dx_m, c) / speed0_ms + lb
+    return lb, least
+
+
 def cost_to_go_bound(grid: Grid, speed0_ms: float, n: int) -> np.ndarray:
     """Lower bound (s) of the cost still to come from each node of stage n: (I,).
 
@@ -93,6 +102,8 @@ def forward(grid: Grid, table: MoveTable, lay: Layout, checker, penalty: float,
     s0 = int(grid.encode(0, grid.m_max, grid.centre))
     cost[span_max, s0] = 0.0
     time[span_max, s0] = 0.0
+    g_alive = np.zeros((span_max + n_st + 1, g_n), dtype=bool)  # (speed, heading) groups with a finite state
+    g_alive[span_max, s0 // n_lat] = True
     pending: dict[int, list[np.ndarray]] = {}
     for st, ids in (forbidden or {}).items():
         pending.setdefault(st, []).extend(ids)
@@ -104,23 +115,24 @@ def forward(grid: Grid, table: MoveTable, lay: Layout, checker, penalty: float,
     hi_i = np.full(n_st + 1, -1)
     lo_i[0] = hi_i[0] = grid.centre
     dk_lo, dk_hi = int(table.dk.min()), int(table.dk.max())
+    if math.isfinite(bound):
+        lb_all, least = _bounds(grid, speed0_ms)
     for n in range(n_st + 1):
         if n > 0:
             srcs = slice(max(0, n - span_max), n)
             a = max(0, int(lo_i[srcs].min()) + dk_lo)
             b = min(n_lat, int(hi_i[srcs].max()) + dk_hi + 1)
             if math.isfinite(bound):  # nodes no path within the bound can reach: from the start at V0 ...
-                c = grid.cross_m(np.arange(n_lat))
-                least = np.hypot(n * grid.dx_m, c) / speed0_ms + cost_to_go_bound(grid, speed0_ms, n)
-                ok = np.flatnonzero(least <= bound)  # ... and on to the final line
+                ok = np.flatnonzero(least[n] <= bound)  # ... and on to the final line
                 a, b = (max(a, int(ok[0])), min(b, int(ok[-1]) + 1)) if ok.size else (0, 0)
             if a < b:
-                _pull(n, a, b, lay, cost, time, pred, pending.pop(n, None), penalty, s_cells, span_max)
+                _pull(n, a, b, lay, cost, time, pred, pending.pop(n, None), penalty, s_cells, span_max, g_alive)
                 row = cost[span_max + n, :-1].reshape(g_n, n_lat)
                 if math.isfinite(bound):
-                    lb = cost_to_go_bound(grid, speed0_ms, n)
-                    row[row + lb[None, :] > bound] = np.inf
-                alive = np.flatnonzero(np.isfinite(row).any(axis=0))
+                    row[row + lb_all[n][None, :] > bound] = np.inf
+                fin_row = np.isfinite(row)
+                g_alive[span_max + n] = fin_row.any(axis=1)
+                alive = np.flatnonzero(fin_row.any(axis=0))
                 if alive.size:
                     lo_i[n], hi_i[n] = alive[0], alive[-1]
         if n < n_st and geo is not None and hi_i[n] >= 0:
@@ -129,26 +141,45 @@ def forward(grid: Grid, table: MoveTable, lay: Layout, checker, penalty: float,
     return Forward(cost[span_max:, :-1], time[span_max:, :-1], pred, counters)
 
 
-def _pull(n, a, b, lay, cost, time, pred, penalised, penalty, s_cells, span_max) -> None:
-    """Stage n's least-cost arrivals at nodes a..b-1 (every speed and heading), in place."""
-    rel = lay.rel[:, a:b, :]
+def _pull(n, a, b, lay, cost, time, pred, penalised, penalty, s_cells, span_max, g_alive) -> None:
+    """Stage n's least-cost arrivals at nodes a..b-1, in place, for every (speed, heading) group that a
+    group with a finite state (``g_alive``, per cost row) of an earlier stage can reach; the other
+    groups stay +inf."""
     base = n * s_cells
+    g_n, q_max, n_lat = lay.n_groups, lay.q_max, lay.n_lateral
+    gs = np.flatnonzero(g_alive[span_max + n - lay.slot_span, lay.slot_src].any(axis=1))
+    if gs.size == 0:
+        return
+    all_groups = gs.size == g_n
+    rel = lay.rel[:, a:b, :] if all_groups else lay.rel[gs, a:b, :]
     cand = cost.reshape(-1)[base:][rel]
-    cand += lay.dur
+    cand += lay.dur if all_groups else lay.dur[gs]
     if penalised:
         ids = np.concatenate(penalised)
-        gi, j = np.divmod(ids, lay.q_max)
-        g, i = np.divmod(gi, lay.n_lateral)
-        inside = (i >= a) & (i < b)
+        gi, j = np.divmod(ids, q_max)
+        g, i = np.divmod(gi, n_lat)
+        pos = np.full(g_n, -1)
+        pos[gs] = np.arange(gs.size)
+        g = pos[g]
+        inside = (i >= a) & (i < b) & (g >= 0)
         if inside.any():
-            cand.reshape(-1)[((g * (b - a) + i - a) * lay.q_max + j)[inside]] += penalty
-    arg = cand.argmin(axis=2)[..., None]
+            cand.reshape(-1)[((g * (b - a) + i - a) * q_max + j)[inside]] += penalty
+    arg = cand.argmin(axis=2)
+    # the chosen slot's flat index, in the (groups, b - a, Qmax) candidates and in the layout's (G, I, Qmax)
+    local = np.arange(0, gs.size * (b - a) * q_max, q_max).reshape(gs.size, b - a) + arg
+    chosen = (gs[:, None] * n_lat + np.arange(a, b)) * q_max + arg
     row = span_max + n
-    cost[row, :-1].reshape(lay.n_groups, lay.n_lateral)[:, a:b] = np.take_along_axis(cand, arg, axis=2)[..., 0]
-    src = np.take_along_axis(rel, arg, axis=2)
-    t = time.reshape(-1)[base:][src] + np.take_along_axis(lay.dur, arg, axis=2)
-    time[row, :-1].reshape(lay.n_groups, lay.n_lateral)[:, a:b] = t[..., 0]
-    pred[n][:, a:b] = arg[..., 0]
+    src = lay.rel.reshape(-1)[chosen]
+    t = time.reshape(-1)[base:][src] + lay.dur.reshape(-1)[gs[:, None] * q_max + arg]
+    c = cand.reshape(-1)[local]
+    if all_groups:
+        cost[row, :-1].reshape(g_n, n_lat)[:, a:b] = c
+        time[row, :-1].reshape(g_n, n_lat)[:, a:b] = t
+        pred[n][:, a:b] = arg
+    else:
+        cost[row, :-1].reshape(g_n, n_lat)[gs, a:b] = c
+        time[row, :-1].reshape(g_n, n_lat)[gs, a:b] = t
+        pred[n][gs, a:b] = arg
 
 
 def final_state(fw: Forward, grid: Grid, speed0_ms: float, stage: int | None = None) -> tuple[int, int, float]:

@@ -35,56 +35,78 @@ def stitch(problem, grid: Grid, table: MoveTable, steps: list[Step]) -> tuple[np
     return allrows[:, :6], allrows[:, 6:]
 
 
-def fine_points(states: np.ndarray, dt_s: float, segments: np.ndarray | None = None) -> np.ndarray:
+def fine_points(states: np.ndarray, dt_s, segments: np.ndarray | None = None) -> np.ndarray:
     """Hermite-interpolated states (m, 6) at most ``dt_s`` apart on the given sample intervals.
 
     ``segments``: indices k of the intervals [t_k, t_k+1] to fill (default all); each contributes
     its start and interior points, and its end point when the next interval is not listed.
     """
-    t = states[:, 5]
-    h = np.diff(t)
+    h = np.diff(states[:, 5])
     segments = np.arange(h.size) if segments is None else np.asarray(segments, dtype=int)
     if segments.size == 0:
         return np.zeros((0, 6))
-    n = np.maximum(1, np.ceil(h[segments] / dt_s - 1e-9).astype(int))
-    ends = ~np.isin(segments + 1, segments)
+    return _fine_points(states, segments, dt_s, ~np.isin(segments + 1, segments))[0]
+
+
+def _fine_points(states: np.ndarray, seg: np.ndarray, dt_s, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``fine_points`` of intervals ``seg`` with spacing ``dt_s`` (a float or one per interval) and their end
+    points where ``ends``; also returns, for each point, the position of its interval in ``seg``."""
+    h = np.diff(states[:, 5])[seg]
+    n = np.maximum(1, np.ceil(h / dt_s - 1e-9).astype(int))
     cnt = n + ends
-    seg = np.repeat(segments, cnt)
-    frac = np.arange(seg.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    s = (frac / np.repeat(n, cnt))[:, None]
-    hh = h[seg][:, None]
-    p0, p1 = states[seg, :2], states[seg + 1, :2]
-    v0 = states[seg, 4:5] * np.column_stack([np.sin(states[seg, 2]), np.cos(states[seg, 2])])
-    v1 = states[seg + 1, 4:5] * np.column_stack([np.sin(states[seg + 1, 2]), np.cos(states[seg + 1, 2])])
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-    pos = h00 * p0 + h10 * hh * v0 + h01 * p1 + h11 * hh * v1
-    lin = states[seg] + s * (states[seg + 1] - states[seg])
-    return np.column_stack([pos, lin[:, 2:]])
+    of = np.repeat(np.arange(seg.size), cnt)
+    frac = np.arange(of.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    s = (frac / n[of])[:, None]
+    hh = h[of][:, None]
+    # velocities at the intervals' ends, once per interval
+    k = np.concatenate([seg, seg + 1])
+    vel = states[k, 4:5] * np.column_stack([np.sin(states[k, 2]), np.cos(states[k, 2])])
+    v0, v1 = vel[:seg.size][of], vel[seg.size:][of]
+    seg = seg[of]
+    s2, s3 = s**2, s**3
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+    pos = h00 * states[seg, :2] + h10 * hh * v0 + h01 * states[seg + 1, :2] + h11 * hh * v1
+    a, b = states[seg, 2:], states[seg + 1, 2:]
+    return np.column_stack([pos, a + s * (b - a)]), of
 
 
 def fine_violations(checker, states: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and target indices of fine points inside an enlarged zone: arrays (v,), (v,).
 
     Per target, only the sample intervals that can come within the zone's reach are filled
-    (the distance at an interval's ends minus half the largest relative motion over it).
+    (the distance at an interval's ends minus half the largest relative motion over it), at
+    points ``spacing_m`` of relative motion apart; the points of all targets are checked in one
+    ``ZoneChecker.inside_pairs`` call.
     """
     if checker.n_targets == 0 or states.shape[0] < 2:
         return np.zeros(0), np.zeros(0, dtype=int)
     t = states[:, 5]
-    times, targets = [], []
-    for j in range(checker.n_targets):
-        d = checker.distance(j, t, states[:, 0], states[:, 1])
-        rel = (np.maximum(states[:-1, 4], states[1:, 4]) + checker.speed[j]) * np.diff(t)
-        near = np.flatnonzero(0.5 * (d[:-1] + d[1:] - rel) < checker.reach_m[j])
-        if near.size == 0:
-            continue
-        pts = fine_points(states, spacing_m / float(states[:, 4].max() + checker.speed[j]), near)
-        hit = checker.inside(j, pts[:, 5], pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 4])
-        times.append(pts[hit, 5])
-        targets.append(np.full(int(hit.sum()), j))
-    if not times:
+    tt = t[:, None]
+    d = np.hypot(states[:, 0:1] - (checker.x0 + checker.vx * tt), states[:, 1:2] - (checker.y0 + checker.vy * tt))
+    rel = (np.maximum(states[:-1, 4], states[1:, 4])[:, None] + checker.speed) * np.diff(t)[:, None]
+    near = 0.5 * (d[:-1] + d[1:] - rel) < checker.reach_m  # (intervals, targets)
+    # ... and whose relative path can meet the zone's bounding box (her frame): the fine points lie within
+    # dev of the chord between the interval's relative end points, dev = h 4/27 (|v0 - c| + |v1 - c|)
+    # (the Hermite interpolant minus the chord is h (h10 (v0 - c) + h11 (v1 - c)), |h10|, |h11| <= 4/27)
+    h = np.diff(t)
+    vel = states[:, 4:5] * np.column_stack([np.sin(states[:, 2]), np.cos(states[:, 2])])
+    chord = np.diff(states[:, :2], axis=0) / h[:, None]
+    dev = (h * 4.0 / 27.0 * (np.hypot(*(vel[:-1] - chord).T) + np.hypot(*(vel[1:] - chord).T)))[:, None]
+    sn, cs = np.sin(checker.course_rad), np.cos(checker.course_rad)
+    rx = states[:, 0:1] - (checker.x0 + checker.vx * tt)
+    ry = states[:, 1:2] - (checker.y0 + checker.vy * tt)
+    box = checker.box_m
+    for u, lo_b, hi_b in ((rx * sn + ry * cs, box[:, 0], box[:, 1]), (rx * cs - ry * sn, box[:, 2], box[:, 3])):
+        near &= (np.minimum(u[:-1], u[1:]) - dev <= hi_b) & (np.maximum(u[:-1], u[1:]) + dev >= lo_b)
+    j, seg = np.nonzero(near.T)  # by target, then interval
+    if j.size == 0:
         return np.zeros(0), np.zeros(0, dtype=int)
-    return np.concatenate(times), np.concatenate(targets)
+    nxt = np.vstack([near[1:], np.zeros((1, near.shape[1]), dtype=bool)])
+    dt = spacing_m / (float(states[:, 4].max()) + checker.speed)  # (targets,)
+    pts, of = _fine_points(states, seg, dt[j], ~nxt[seg, j])
+    jp = j[of]
+    hit = checker.inside_pairs(jp, pts[:, 5], pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 4])
+    return pts[hit, 5], jp[hit]
 
 
 def steps_at(steps: list[Step], times: np.ndarray) -> list[int]:

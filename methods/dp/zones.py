@@ -24,6 +24,13 @@ evaluating every state with the hook.
 
 Screening. A state outside the zone's bounding box (her frame) or farther than its reach at the
 largest scale from her reference point is outside and is not evaluated at all.
+
+Many targets in one call. ``inside`` checks states against one target through her copies;
+``classify`` (screen and both bounds) and ``risk_inside`` (the problem's scale hook) do the same
+for (state, target) pairs of many targets in one call per bound level, through
+``Problem.pair_margins`` (the same margin arithmetic, element by element, with each pair's target
+data), so a stage's checks cost a few calls whatever the number of targets (tested equal to
+``inside``).
 """
 
 from __future__ import annotations
@@ -64,6 +71,10 @@ class ConstantScale:
     @property
     def max_scale(self) -> float:
         return self.value
+
+
+OUTSIDE, INSIDE, UNDECIDED = 0, 1, 2
+"""``ZoneChecker.classify`` codes: outside / inside the enlarged zone at any risk scale, or depends on the risk."""
 
 
 def zone_geometry(problem, j: int, n: int = 512) -> tuple[float, float, np.ndarray]:
@@ -142,6 +153,7 @@ class ZoneChecker:
         self.box_m = np.array(boxes, dtype=float).reshape(-1, 4)
         """(J, 4) bounding box (a_lo, a_hi, c_lo, c_hi), her frame, of each enlarged zone at the largest scale (m)."""
         self.reach_m = np.array(reach, dtype=float)
+        self.reach2_m = self.reach_m**2
         """(J,) beyond this distance (m) from target j's reference point a state is outside her enlarged zone."""
         self.evaluations = {"bound": 0, "risk": 0}
         """States evaluated with the constant-scale bounds and with the problem's own scale hook."""
@@ -183,6 +195,56 @@ class ZoneChecker:
         if idx.size:
             self.evaluations["risk"] += int(idx.size)
             out[idx] = real.margins(t[idx], x[idx], y[idx], psi[idx], v[idx])[:, 0] < 0.0
+        return out
+
+    # ------------------------------------------------------------------ many targets in one call
+    def classify(self, j, t, x, y, psi, v) -> np.ndarray:
+        """Risk bounds for (state, target) pairs: target ``j[k]`` (int array (n,)) at own-ship state k (arrays (n,)).
+
+        Returns int8 (n,): OUTSIDE at any risk scale (beyond the reach, or outside the zone at the largest
+        scale), INSIDE at any risk scale (inside at scale 1), or UNDECIDED (only ``risk_inside`` can tell).
+        The same screen and bounds as ``inside``, for the states of many targets in one call per bound.
+        """
+        j = np.asarray(j, dtype=np.intp)
+        out = np.zeros(j.shape, dtype=np.int8)
+        dx = x - (self.x0.take(j) + self.vx.take(j) * t)
+        dy = y - (self.y0.take(j) + self.vy.take(j) * t)
+        idx = np.flatnonzero(dx * dx + dy * dy < self.reach2_m.take(j))  # beyond the reach: outside
+        if idx.size == 0:
+            return out
+        pm = self.problem.pair_margins
+        f = self.factor.take(j[idx])
+        self.evaluations["bound"] += int(idx.size)
+        g = pm(j[idx], t[idx], x[idx], y[idx], psi[idx], v[idx], scale=f * self._s_max)
+        if self.exact_by_bounds:
+            out[idx[g < 0.0]] = INSIDE
+            return out
+        keep = g < 0.0
+        idx, f = idx[keep], f[keep]  # inside at the largest scale: undecided
+        if idx.size == 0:
+            return out
+        self.evaluations["bound"] += int(idx.size)
+        g = pm(j[idx], t[idx], x[idx], y[idx], psi[idx], v[idx], scale=f)
+        out[idx] = np.where(g < 0.0, INSIDE, UNDECIDED)  # inside at scale 1: inside at any risk
+        return out
+
+    def risk_inside(self, j, t, x, y, psi, v) -> np.ndarray:
+        """Boolean (n,): pairs (target ``j[k]``, state k) inside the enlarged zone at the problem's own risk scale."""
+        j = np.asarray(j, dtype=np.intp)
+        self.evaluations["risk"] += int(j.size)
+        if j.size == 0:
+            return np.zeros(0, dtype=bool)
+        return self.problem.pair_margins(j, t, x, y, psi, v, factor=self.factor[j]) < 0.0
+
+    def inside_pairs(self, j, t, x, y, psi, v) -> np.ndarray:
+        """Boolean (n,): ``inside`` for (state, target) pairs, target ``j[k]`` at state k (arrays (n,))."""
+        t, x, y, psi, v = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (t, x, y, psi, v))
+        j = np.broadcast_to(np.asarray(j, dtype=np.intp), t.shape)
+        code = self.classify(j, t, x, y, psi, v)
+        out = code == INSIDE
+        idx = np.flatnonzero(code == UNDECIDED)
+        if idx.size:
+            out[idx] = self.risk_inside(j[idx], t[idx], x[idx], y[idx], psi[idx], v[idx])
         return out
 
     def margins(self, j: int, t, x, y, psi, v) -> np.ndarray:
