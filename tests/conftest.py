@@ -46,3 +46,15 @@ def make_problem():
         return compile_problem(parse_scenario(scenario_dict(targets, **over)), shape, scale=scale)
 
     return make
+
+
+# ------------------------------------------------------------------------ golden results (tests/test_golden.py)
+def pytest_addoption(parser):
+    parser.addoption("--regen-golden", action="store_true", default=False,
+                     help="rewrite the golden result files of tests/test_golden.py instead of comparing with them")
+
+
+@pytest.fixture(scope="session")
+def regen_golden(request) -> bool:
+    """True when pytest runs with --regen-golden: the golden tests write their files instead of comparing."""
+    return bool(request.config.getoption("--regen-golden"))

@@ -107,6 +107,18 @@ def _save_figure(fig, path) -> None:
     write_bytes_atomic(path, buf.getvalue())
 
 
+def _compile(sc, path, shape="ellipse", scale=None):
+    """``compile_problem`` with the scenario file named in its errors (e.g. an own ship starting inside a zone)."""
+    from .errors import ScenarioError
+    from .problem import compile_problem
+
+    try:
+        return compile_problem(sc, shape, scale=scale)
+    except ScenarioError as exc:
+        msg = str(exc)
+        raise ScenarioError(msg if msg.startswith(f"{path}: ") else f"{path}: {msg}") from None
+
+
 def cmd_scenario_generate(args) -> int:
     from .fileio import write_text_atomic
     from .generate import generate_scenario
@@ -130,12 +142,11 @@ def cmd_scenario_generate(args) -> int:
 
 
 def cmd_scenario_check(args) -> int:
-    from .problem import compile_problem
     from .scenario import load_scenario
 
     for path in args.files:
         sc = load_scenario(path)
-        pb = compile_problem(sc, args.shape)
+        pb = _compile(sc, path, args.shape)
         shapes = ", ".join(f"{t.id}:{t.shape.value}" for t in pb.targets) or "no targets"
         print(f"{path}: ok: {sc.name!r}, {len(sc.targets)} targets, {sc.conditions.visibility} visibility, "
               f"Ds {sc.conditions.safe_distance_nm:g} nm; zones ({args.shape}): {shapes}")
@@ -144,14 +155,13 @@ def cmd_scenario_check(args) -> int:
 
 def cmd_plan(args) -> int:
     from .pipeline import solve_and_verify
-    from .problem import compile_problem
     from .registry import get_method
     from .scenario import load_scenario
 
     sc = load_scenario(args.scenario)
     options = _parse_sets(args.method, args.set or [])
     method = get_method(args.method, **options)
-    problem = compile_problem(sc, args.shape, scale=_risk_scale(args.risk_gain))
+    problem = _compile(sc, args.scenario, args.shape, scale=_risk_scale(args.risk_gain))
     _refuse_overwrite(args.out, args.force)
     plan = solve_and_verify(problem, method, tolerance_m=args.tolerance_m)
     plan.save(args.out)
@@ -166,8 +176,7 @@ def cmd_compare(args) -> int:
     from .registry import available_methods
     from .scenario import load_scenario
 
-    for path in args.scenarios:
-        load_scenario(path)  # fail early, with the key path, on a bad file
+    scenarios = [load_scenario(path) for path in args.scenarios]  # fail early, with the key path, on a bad file
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     known = available_methods()
     for m in methods:
@@ -182,6 +191,9 @@ def cmd_compare(args) -> int:
         options.setdefault(name, {}).update(_parse_sets(name, [rest]))
     track = None if args.track in ("none", "") else args.track
     specs = build_specs(args.scenarios, methods, shapes, args.maneuver, track, options)
+    for path, sc in zip(args.scenarios, scenarios, strict=True):
+        for shape in shapes:  # an own ship that starts inside a zone is an input error, not a row of failures
+            _compile(sc, path, shape)
     out = prepare_output(args.out, force=args.force, resume=args.resume)
     results = run_comparison(specs, out, jobs=args.jobs, progress=not args.quiet, resume=args.resume)
     write_tables(results, out)

@@ -179,10 +179,17 @@ def _clean(obj):
 
 
 def prepare_output(out_dir: str | Path, force: bool = False, resume: bool = False) -> Path:
-    """Make the output directory; refuse a non-empty one unless ``force`` (start afresh) or ``resume``."""
+    """Make the output directory; refuse a non-empty one unless ``force`` (start afresh) or ``resume``.
+
+    On ``resume`` the temporary files (``.NAME.XXXX.tmp``, ``workbench.fileio``) that a killed run left
+    behind are deleted: a write interrupted before its rename leaves its target absent (that run is
+    redone) or complete, and only the temporary file to remove."""
     out = Path(out_dir)
     if out.exists() and any(out.iterdir()):
         if resume:
+            for tmp in out.rglob(".*.tmp"):
+                if tmp.is_file():
+                    tmp.unlink(missing_ok=True)
             return out
         if not force:
             raise CompareError(f"{out} exists and is not empty; pass --force to replace it or --resume to "

@@ -167,47 +167,170 @@ class Plan:
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> Plan:
-        """Rebuild a Plan from ``to_json`` output; PlanFileError if it is not schema workbench.plan/1."""
+        """Rebuild a Plan from ``to_json`` output; PlanFileError if it is not schema workbench.plan/1.
+
+        Every field is checked for its JSON type before use, so a hand-edited or foreign file is
+        refused with the name of the offending field (``trajectory.t_s[3]: ...``), never a traceback.
+        """
         if not isinstance(data, Mapping):
-            raise PlanFileError("a plan file holds a JSON object")
+            raise PlanFileError(f"a plan file holds a JSON object, not {_json_type(data)}")
         schema = data.get("schema")
         if schema != SCHEMA:
-            raise PlanFileError(f"schema: expected {SCHEMA!r}, found {schema!r}")
+            raise PlanFileError(f"schema: expected {SCHEMA!r}, found {_short(schema)}")
+        tr = _field(data, "trajectory", Mapping, "an object")
+        traj = {k: _samples(tr, k, f"trajectory.{k}") for k in TRAJECTORY_KEYS}
+        yaw = (_samples(tr, "yaw_rate_deg_s", "trajectory.yaw_rate_deg_s") if "yaw_rate_deg_s" in tr
+               else np.zeros_like(traj["t_s"]))
+        if "yaw_rate_deg_s" in tr:
+            traj["yaw_rate_deg_s"] = yaw
+        n = traj["t_s"].size
+        for k, arr in traj.items():
+            if arr.size != n:
+                raise PlanFileError(f"trajectory.{k}: {arr.size} samples, trajectory.t_s has {n}")
+        back = np.flatnonzero(np.diff(traj["t_s"]) <= 0)
+        if back.size:
+            raise PlanFileError(f"trajectory.t_s[{back[0] + 1}]: times must increase strictly "
+                                f"({float(traj['t_s'][back[0]]):g} s then {float(traj['t_s'][back[0] + 1]):g} s)")
+        status = _field(data, "status", str, "a string")
+        if status not in {s.value for s in PlanStatus}:
+            raise PlanFileError(f"status: {_short(status)} is not one of {', '.join(s.value for s in PlanStatus)}")
+        iterations = data.get("iterations")
+        if iterations is not None and (isinstance(iterations, bool) or not isinstance(iterations, int)):
+            raise PlanFileError(f"iterations: expected an integer or null, found {_short(iterations)}")
+        stats = data.get("stats")
+        if stats is not None and not isinstance(stats, Mapping):
+            raise PlanFileError(f"stats: expected an object or null, found {_json_type(stats)}")
+        signals = data.get("signals")
+        if signals is not None and not isinstance(signals, Mapping):
+            raise PlanFileError(f"signals: expected an object or null, found {_json_type(signals)}")
+        signals = {str(k): _samples(signals, k, f"signals.{k}", allow_null=True) for k in (signals or {})}
+        verification = data.get("verification")
+        if verification is not None:
+            if not isinstance(verification, Mapping):
+                raise PlanFileError(f"verification: expected an object or null, found {_json_type(verification)}")
+            gain = verification.get("risk_gain")
+            if gain is not None and not _is_number(gain):
+                raise PlanFileError(f"verification.risk_gain: expected a number or null, found {_short(gain)}")
+        message = data.get("message", "")
+        if not isinstance(message, str):
+            raise PlanFileError(f"message: expected a string, found {_json_type(message)}")
         try:
-            tr = data["trajectory"]
-            traj = {k: np.asarray(tr[k], dtype=float) for k in
-                    ("t_s", "x_nm", "y_nm", "course_deg", "speed_kn", "rudder_deg", "rpm")}
-            yaw = np.asarray(tr.get("yaw_rate_deg_s", np.zeros_like(traj["t_s"])), dtype=float)
             return cls(
-                scenario=str(data["scenario"]), method=str(data["method"]), shape=str(data["shape"]),
-                status=PlanStatus(data["status"]), t_s=traj["t_s"], x_m=units.nm_to_m(traj["x_nm"]),
-                y_m=units.nm_to_m(traj["y_nm"]), psi_rad=np.unwrap(units.deg_to_rad(traj["course_deg"])),
-                r_rad_s=units.deg_to_rad(yaw), v_m_s=units.kn_to_ms(traj["speed_kn"]),
-                rudder_rad=units.deg_to_rad(traj["rudder_deg"]), rpm=traj["rpm"],
-                t_opt_s=_float(data["t_opt_s"]), deviation_m=units.nm_to_m(_float(data["deviation_nm"])),
-                J_s=_float(data["J_s"]), solve_time_s=_float(data["solve_time_s"]),
-                build_time_s=_float(data.get("build_time_s", 0.0)), iterations=data.get("iterations"),
-                message=str(data.get("message", "")), stats=dict(data.get("stats") or {}),
-                signals={k: np.asarray(v, dtype=float) for k, v in (data.get("signals") or {}).items()},
-                verification=data.get("verification"),
+                scenario=_field(data, "scenario", str, "a string"), method=_field(data, "method", str, "a string"),
+                shape=_field(data, "shape", str, "a string"), status=PlanStatus(status), t_s=traj["t_s"],
+                x_m=units.nm_to_m(traj["x_nm"]), y_m=units.nm_to_m(traj["y_nm"]),
+                psi_rad=np.unwrap(units.deg_to_rad(traj["course_deg"])), r_rad_s=units.deg_to_rad(yaw),
+                v_m_s=units.kn_to_ms(traj["speed_kn"]), rudder_rad=units.deg_to_rad(traj["rudder_deg"]),
+                rpm=traj["rpm"], t_opt_s=_scalar(data, "t_opt_s"),
+                deviation_m=units.nm_to_m(_scalar(data, "deviation_nm")), J_s=_scalar(data, "J_s"),
+                solve_time_s=_scalar(data, "solve_time_s"), build_time_s=_scalar(data, "build_time_s", 0.0),
+                iterations=iterations, message=message, stats=dict(stats or {}), signals=signals,
+                verification=verification,
             )
-        except KeyError as exc:
-            raise PlanFileError(f"missing field {exc.args[0]!r}") from None
-        except (TypeError, ValueError) as exc:
+        except PlanFileError:
+            raise
+        except ValueError as exc:  # arrays of different lengths, times that do not increase
             raise PlanFileError(f"malformed plan: {exc}") from None
+
+
+TRAJECTORY_KEYS = ("t_s", "x_nm", "y_nm", "course_deg", "speed_kn", "rudder_deg", "rpm")
+"""The arrays every plan file's ``trajectory`` holds (``yaw_rate_deg_s`` is optional)."""
+
+
+def _json_type(v) -> str:
+    """The JSON name of a parsed value's type, for messages."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, int | float):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if isinstance(v, list):
+        return "an array"
+    if isinstance(v, Mapping):
+        return "an object"
+    return type(v).__name__
+
+
+def _short(v, limit: int = 60) -> str:
+    """A parsed JSON value for a message: JSON spelling of null and booleans, cut to ``limit`` characters."""
+    if v is None or isinstance(v, bool):
+        return json.dumps(v)
+    text = repr(v)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _field(data: Mapping, key: str, kind, what: str):
+    if key not in data:
+        raise PlanFileError(f"missing field {key!r}")
+    value = data[key]
+    if not isinstance(value, kind):
+        raise PlanFileError(f"{key}: expected {what}, found {_json_type(value)}")
+    return value
+
+
+def _scalar(data: Mapping, key: str, default=None) -> float:
+    """A number field (null: NaN, the JSON form of 'not reached'); missing is an error without a default."""
+    if key not in data:
+        if default is None:
+            raise PlanFileError(f"missing field {key!r}")
+        return float(default)
+    v = data[key]
+    if v is None:
+        return math.nan
+    if not _is_number(v):
+        raise PlanFileError(f"{key}: expected a number or null, found {_short(v)}")
+    try:
+        return float(v)
+    except OverflowError:
+        raise PlanFileError(f"{key}: number out of range") from None
+
+
+def _samples(container: Mapping, key: str, where: str, allow_null: bool = False) -> np.ndarray:
+    """A JSON array of finite numbers (null as NaN when ``allow_null``) as a float array."""
+    if key not in container:
+        raise PlanFileError(f"missing field {where!r}")
+    values = container[key]
+    if not isinstance(values, list):
+        raise PlanFileError(f"{where}: expected an array of numbers, found {_json_type(values)}")
+    for i, v in enumerate(values):
+        if v is None and allow_null:
+            continue
+        if not _is_number(v):
+            raise PlanFileError(f"{where}[{i}]: expected a number, found {_short(v)}")
+    try:
+        arr = np.array([math.nan if v is None else v for v in values], dtype=float)
+    except OverflowError:
+        raise PlanFileError(f"{where}: number out of range") from None
+    if not allow_null and not np.all(np.isfinite(arr)):
+        i = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise PlanFileError(f"{where}[{i}]: expected a finite number, found {values[i]!r}")
+    return arr
 
 
 def load_plan(path: str | Path) -> Plan:
     """Read a plan JSON file; PlanFileError for unreadable, truncated or foreign files."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PlanFileError(f"{path}: cannot read: {exc}") from None
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise PlanFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise PlanFileError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise PlanFileError(f"{path}: not valid JSON (truncated?): {exc}") from None
+    except RecursionError:  # thousands of nested brackets
+        raise PlanFileError(f"{path}: not a plan: JSON nested too deeply") from None
     try:
         return Plan.from_json(data)
     except PlanFileError as exc:

@@ -36,10 +36,21 @@ DEFAULT_TARGET_WIDTH_M = 25.0
 
 def _number(v: Any) -> Any:
     if isinstance(v, bool) or not isinstance(v, int | float):
-        raise ValueError(f"must be a number, not {type(v).__name__} {v!r}")
-    if not math.isfinite(v):
+        raise ValueError(f"must be a number, not {type(v).__name__} {_short(v)}")
+    try:
+        x = float(v)
+    except OverflowError:  # an integer with hundreds of digits
+        raise ValueError(f"must be a finite number, not an integer beyond the float range (about "
+                         f"1e{int(v.bit_length() * math.log10(2))})") from None
+    if not math.isfinite(x):
         raise ValueError(f"must be a finite number, not {v!r}")
-    return float(v)
+    return x
+
+
+def _short(v: Any, limit: int = 60) -> str:
+    """``repr(v)`` cut to ``limit`` characters, so that a message stays one readable line."""
+    text = repr(v)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 Number = Annotated[float, BeforeValidator(_number)]
@@ -161,9 +172,15 @@ def _describe(err: dict) -> str:
     if kind == "missing_argument" or kind == "missing":
         return f"{loc}: missing required key"
     if kind == "literal_error" and _loc(err["loc"]).endswith("preset"):
-        msg = f"unknown preset {err['input']!r}; choose one of {', '.join(PRESETS)}"
+        msg = f"unknown preset {_short(err['input'])}; choose one of {', '.join(PRESETS)}"
+    elif kind == "dataclass_type":  # a section or target that is not a TOML table
+        got = err.get("input")
+        return f"{loc}: must be a table, not {type(got).__name__} {_short(got)}"
+    elif kind == "tuple_type" and loc == "targets":
+        got = err.get("input")
+        return f"{loc}: must be an array of tables ([[targets]] sections), not {type(got).__name__} {_short(got)}"
     elif kind not in ("value_error",) and "input" in err and not isinstance(err["input"], dict | list):
-        msg = f"{msg} (got {err['input']!r})"
+        msg = f"{msg} (got {_short(err['input'])})"
     if msg.startswith("targets["):  # model-level check that names its own key path
         return msg
     return f"{loc}: {msg}"
@@ -192,11 +209,15 @@ def load_scenario(path: str | Path) -> Scenario:
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read: {exc.strerror or exc}") from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")  # a byte-order mark, as some Windows editors write, is dropped
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: invalid TOML: {exc}") from None
+    except ValueError as exc:  # e.g. an integer literal beyond Python's 4300-digit conversion limit
+        raise ScenarioError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:  # arrays nested thousands deep
+        raise ScenarioError(f"{path}: invalid TOML: nested too deeply") from None
     return parse_scenario(data, source=str(path))
