@@ -153,6 +153,9 @@ def main(argv=None) -> int:
     ap.add_argument("--pc-intervals", type=int, default=16, help="grid of the python-control comparison (16)")
     ap.add_argument("--quick", action="store_true", help="3 repeats and a 10-interval baseline")
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    ap.add_argument("--scenarios", default="table1,many34_ds03",
+                    help="comma-separated scenario stems of the speed runs (default table1,many34_ds03)")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the python-control baseline")
     ap.add_argument("--robustness", action="store_true",
                     help="instead: collocation from DP on every scenario and shape (iterations, repairs)")
     args = ap.parse_args(argv)
@@ -166,8 +169,9 @@ def main(argv=None) -> int:
         if args.json:
             args.json.write_text(json.dumps({"robustness": rows}, indent=2, default=float))
         return 0
+    stems = [s.strip() for s in args.scenarios.split(",") if s.strip()]
     rows = []
-    for stem in ("table1", "many34_ds03"):
+    for stem in stems:
         for name in ("collocation", "shooting"):
             for init in ("straight", "dp"):
                 n = repeats if stem == "table1" else max(1, repeats - 2)
@@ -178,13 +182,17 @@ def main(argv=None) -> int:
                       f"wall median {row['wall_median_s']:6.2f} s  build {row['build_s']:5.1f} s  "
                       f"DP {row['init_time_s']:4.2f} s", flush=True)
     print("\nDP start against cold start (iterations, IPOPT median time):")
-    for stem in ("table1", "many34_ds03"):
+    for stem in stems:
         for name in ("collocation", "shooting"):
             cold = next(r for r in rows if r["scenario"] == stem and r["method"] == name and r["init"] == "straight")
             warm = next(r for r in rows if r["scenario"] == stem and r["method"] == name and r["init"] == "dp")
             print(f"  {stem:12s} {name:11s} iterations {cold['iterations']} -> {warm['iterations']} "
                   f"({100 * (1 - warm['iterations'] / cold['iterations']):.0f} % fewer), time "
                   f"{cold['ipopt_median_s']:.2f} -> {warm['ipopt_median_s']:.2f} s")
+    if args.no_baseline:
+        if args.json:
+            args.json.write_text(json.dumps({"methods": rows}, indent=2, default=float))
+        return 0
     print(f"\npython-control baseline (Table 1, circles, {pc_n} intervals, t_f fixed at our optimum):", flush=True)
     pc = python_control_baseline(pc_n)
     print(f"  ours: median {pc['ours_median_s']:.3f} s, {pc['ours_iterations']} iterations, J {pc['ours_J_s']:.2f} s")

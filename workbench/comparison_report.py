@@ -49,9 +49,11 @@ def paper_check(df, maneuver: str, problems: dict) -> list[str]:
             text += ("The shape policies tie (within 0.5 s): the choice of shape does not change the optimal plan in "
                      "this scenario, so it neither confirms nor contradicts the paper's ranking. ")
         else:
-            low = by.index[0]
-            text += (f"The {low} policy gives the lowest J, {spread:.1f} s below the highest ({by.index[-1]}); "
-                     + ("this agrees with" if low == "circle" else "this differs from")
+            lows = [str(s) for s, j in by.items() if j - by.iloc[0] < 0.5]
+            low = lows[0] if len(lows) == 1 else " and ".join([", ".join(lows[:-1]), lows[-1]])
+            text += (f"The {low} {'policy gives' if len(lows) == 1 else 'policies tie (within 0.5 s) for'} the lowest "
+                     f"J, {spread:.1f} s below the highest ({by.index[-1]}); "
+                     + ("this agrees with" if lows == ["circle"] else "this differs from")
                      + " the paper's statement that circles give the lowest criterion. ")
         text += ("The zone each plan passes closest to (its binding constraint): " + "; ".join(binding) + ". "
                  "A binding target on the port side or stationary has the circle in every policy, which is why the "

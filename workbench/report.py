@@ -77,9 +77,12 @@ def results_table(df) -> tuple[list[str], list[list[str]]]:
             v = r[key]
             if isinstance(v, float) and not math.isnan(v) and f is not None:
                 v = f(v)
-            digits = 3 if key in ("d_nm", "min_distance_nm", "track_min_distance_nm", "hamiltonian_spread",
-                                       "hamiltonian_arc_spread") else 1
-            row.append(_fmt(v.item() if hasattr(v, "item") else v, digits))
+            v = v.item() if hasattr(v, "item") else v
+            if key.startswith("hamiltonian") and isinstance(v, float) and math.isfinite(v):
+                row.append(f"{v:.1e}")  # spreads span 1e-7 to 1e-2: two significant digits, not fixed decimals
+                continue
+            digits = 3 if key in ("d_nm", "min_distance_nm", "track_min_distance_nm") else 1
+            row.append(_fmt(v, digits))
         rows.append(row)
     return head, rows
 
