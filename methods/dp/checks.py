@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .grid import Grid
+from .kernel import check_entries
 from .layout import SUBS, edge_id
 from .moves import MoveTable
 from .zones import INSIDE, UNDECIDED
@@ -80,7 +81,10 @@ class TargetGeometry:
         # clearance, l <= sqrt(4 rho C), with l = (V_own + V_j) k dt
         l_max = np.sqrt(4.0 * checker.curvature_m * checker.clearance_m)
         rel = (max(grid.speeds_ms) + checker.speed) * sample_dt
-        self.stride = np.maximum(1, np.floor(l_max / rel)).astype(int)
+        self.stride = np.maximum(1, np.floor(l_max / rel)).astype(np.int64)
+        # the same per target as one (J, 12) array for the compiled kernel (``kernel.check_entries``)
+        self.table = np.ascontiguousarray(np.column_stack(
+            [self.a0, self.va, self.c0, self.vc, self.ea0, self.ea1, self.ec0, self.ec1, self.box]).reshape(-1, 12))
 
 
 def _slab(a, b, lo, hi, tmax):
@@ -244,13 +248,39 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
         return
     q, f_e, j_e, e_sm, lo, hi = q[hit], f_e[hit], j_e[hit], e_sm[hit], lo[hit], hi[hit]
     counters["move_target_checks"] += int(q.size)
+    kd = getattr(checker, "kernel", None)
+    if kd is not None:  # the compiled kernel: the same samples and tests per entry, stopping at the first inside
+        bad, counts = check_entries(
+            q, f_e, j_e, e_sm, lo, hi, sm_q.size, lay.key, float(lay.key_stride), table.start, table.tau_s,
+            table.along_m, table.cross_m, table.psi_rad, table.v_ms, geo.stride, t_s, cross, float(along), geo.sin0,
+            geo.cos0, float(grid.course0_rad), geo.table, kd.tgt, kd.shape_code, kd.s_max, kd.exact, kd.use_risk,
+            kd.gamma, kd.ds, kd.centre_offset, kd.fp, kd.w, kd.b, kd.dims, kd.acts)
+        counters["margin_evaluations"] += int(counts[0])
+        checker.evaluations["bound"] += int(counts[1])
+        checker.evaluations["risk"] += int(counts[2])
+    else:
+        bad = _check_rounds(grid, table, lay, checker, geo, q, f_e, j_e, e_sm, lo, hi, sm_q.size, t_s, along,
+                            cross, counters)
+    bad = np.flatnonzero(bad)
+    if bad.size == 0:
+        return
+    counters["penalised_moves"] += int(bad.size)
+    found[0].append(fin[sm_f[bad]])
+    found[1].append(n + table.span[sm_q[bad]])
+    found[2].append(edge_id(lay, sm_q[bad], sm_dest[bad]))
+
+
+def _check_rounds(grid, table, lay, checker, geo, q, f_e, j_e, e_sm, lo, hi, n_sm, t_s, along, cross, counters):
+    """The numpy path of ``_check_states``' last step (the reference of ``kernel.check_entries``): the check
+    samples of (move, target) entries in their chord windows, in two rounds; returns the penalised state-moves
+    (bool (n_sm,))."""
     # the samples (never the start) whose times fall in [lo, hi]
     off = q * lay.key_stride
     s_lo = np.maximum(np.searchsorted(lay.key, off + lo, side="left"), table.start[q] + 1)
     n_smp = np.maximum(np.searchsorted(lay.key, off + hi, side="right") - s_lo, 0)
     # target j's check samples of move q (``check_samples``) that fall in [s_lo, s_hi): sample
     # b + l k for l = l_lo..l_hi (b = the move's first sample after its start, k the target's stride),
-    # and the move's last sample (its arrival node) when it is off that comb. Two rounds: l % 4 == 0
+    # and the move's last sample (its arrival node) when it is off that comb. Two rounds: l % 8 == 0
     # and the arrival first, then the others only for moves not yet penalised (one inside is enough).
     k = geo.stride[j_e]
     b = table.start[q] + 1
@@ -260,7 +290,7 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
     last = table.start[q + 1] - 1
     extra = (last >= s_lo) & (last < s_hi) & ((last - b) % k != 0)
     cross_e, ts_e = cross[f_e], t_s[f_e]
-    bad = np.zeros(sm_q.size, dtype=bool)
+    bad = np.zeros(n_sm, dtype=bool)
     for rnd, stride in enumerate(ROUND_STRIDES):
         if rnd == 0:  # l = stride * u, u = ceil(l_lo / stride) .. floor(l_hi / stride), then the arrival
             u_lo = -((-l_lo) // stride)
@@ -303,13 +333,7 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
         sel = np.flatnonzero((code == UNDECIDED) & ~bad[smp])
         if sel.size:
             bad[smp[sel[checker.risk_inside(jp[sel], t[sel], x_p[sel], y_p[sel], psi[sel], v[sel])]]] = True
-    bad = np.flatnonzero(bad)
-    if bad.size == 0:
-        return
-    counters["penalised_moves"] += int(bad.size)
-    found[0].append(fin[sm_f[bad]])
-    found[1].append(n + table.span[sm_q[bad]])
-    found[2].append(edge_id(lay, sm_q[bad], sm_dest[bad]))
+    return bad
 
 
 def _check_target(j, n, grid, table, lay, checker, geo, f_idx, km, i_s, t_s, along, cross, counters):

@@ -14,6 +14,7 @@ from workbench.registry import register
 
 from .checks import CheckCache
 from .grid import build_grid
+from .kernel import KernelData
 from .layout import edge_id, layout
 from .moves import SPEED, move_table
 from .recursion import final_state, forward, furthest_reachable, traceback
@@ -21,6 +22,7 @@ from .trajectory import fine_violations, steps_at, stitch
 from .zones import ZoneChecker
 
 MANEUVERS = ("course", "course+speed")
+KERNELS = ("numba", "numpy")
 FINE_SPACING_M = 2.0
 """Relative motion (m) between the points of the final re-check of the chosen path."""
 BOUND_SLACKS = tuple(0.005 * 2**k for k in range(8))
@@ -76,6 +78,9 @@ class DynamicProgramming:
     """Forbid moves that enter a zone instead of penalising them."""
     max_repairs: int = 10
     """Most re-runs after the final re-check finds the chosen path clipping a zone between check points."""
+    kernel: str = "numba"
+    """"numba" (the compiled per-sample check of ``kernel.py``, where it applies) or "numpy" (the vectorised
+    reference); both penalise the same moves (tested)."""
 
     def __post_init__(self) -> None:
         if self.maneuver not in MANEUVERS:
@@ -89,6 +94,8 @@ class DynamicProgramming:
             raise ValueError("max_span and speed_levels must be >= 1, max_repairs and clearance_m >= 0")
         if not 0 < self.min_speed_fraction <= 1:
             raise ValueError("min_speed_fraction must be in (0, 1]")
+        if self.kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {KERNELS}, not {self.kernel!r}")
         if self.sample_dt_s > 10.0:
             raise ValueError("sample_dt_s must be <= 10 s (the plan contract)")
 
@@ -112,7 +119,9 @@ class DynamicProgramming:
 
     def checker(self, problem) -> ZoneChecker:
         """The zone checker of the recursion (zones enlarged by ``clearance_m``)."""
-        return ZoneChecker(problem, self.clearance_m)
+        checker = ZoneChecker(problem, self.clearance_m)
+        checker.kernel = KernelData.make(checker) if self.kernel == "numba" else None
+        return checker
 
     # ------------------------------------------------------------------ the method
     def search(self, problem, grid, table, lay, checker, forbidden, totals, cache=None) -> tuple:

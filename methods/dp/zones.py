@@ -157,6 +157,8 @@ class ZoneChecker:
         """(J,) beyond this distance (m) from target j's reference point a state is outside her enlarged zone."""
         self.evaluations = {"bound": 0, "risk": 0}
         """States evaluated with the constant-scale bounds and with the problem's own scale hook."""
+        self.kernel = None
+        """``kernel.KernelData`` when the DP checks its moves with the compiled kernel (set by the planner)."""
 
     def copies(self, j: int) -> tuple:
         """Target j's one-target problems (scale 1 + eps, max_scale (1 + eps), risk (1 + eps)), made on first use."""

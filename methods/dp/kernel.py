@@ -1,0 +1,447 @@
+"""Compiled (numba) check of a stage's (move, target) samples: the bounds and the risk network.
+
+``checks._check_states`` screens a stage's (move, target) entries with numpy down to the chord
+windows; ``check_entries`` then does in one call what the numpy rounds (``checks._check_rounds``) do
+with ``ZoneChecker.classify`` and ``ZoneChecker.risk_inside``: in two rounds (every 8th check sample
+and the arrival node, then the rest for the moves not yet penalised), per entry the target's check
+samples in the window, the bounding-box screen, the reach screen and the constant-scale bounds
+(scale f s_max, then f), with the formulas of ``Problem.pair_margins`` / ``domains.margin`` in the
+same order, up to the first sample inside (one is enough to penalise a move); after a round's bounds,
+the samples they leave undecided on moves still not penalised go through the risk network
+(``workbench.risk``'s features, the folded MLP, s = 1 + gamma risk) in blocks of ``BLOCK`` points, the
+loops over points innermost so that they vectorise (tanh from a vectorisable exp: ``_tanh_all``). So
+it evaluates the same risk samples as the numpy path and a few per cent fewer bound samples; the
+penalised moves are the same (a move is penalised when any of its check samples is inside, whatever
+the order). The margins can differ from numpy's in the last bits (BLAS's order of the network's sums,
+the exp-based tanh, libm against numpy's elementwise functions): ``tests/test_dp_kernel.py`` checks
+them to 1e-12 and the plans equal.
+
+Used when numba imports and the problem's scale hook is one the kernel knows: a ``RiskScale`` whose
+network uses the ``relative`` features with tanh / sigmoid / identity layers, or any hook with
+``max_scale <= 1`` (the bounds are exact there). Otherwise ``checks`` keeps the numpy path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from workbench.domains import Shape
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency; the numpy path still works without it
+    numba = None
+
+SHAPE_CODES = {Shape.CIRCLE: 0, Shape.ELLIPSE: 1, Shape.PARABOLA: 2, Shape.HEXAGON: 3}
+ACT_CODES = {"tanh": 0, "sigmoid": 1, "identity": 2}
+ROUND0 = 8
+"""The first round's stride (``checks.ROUND_STRIDES[0]``): every 8th check sample, then the arrival node."""
+
+
+def available() -> bool:
+    return numba is not None
+
+
+def _njit(fn):
+    return numba.njit(cache=True, nogil=True)(fn) if numba is not None else fn
+
+
+@_njit
+def _margin(code, dx, dy, tsin, tcos, ld_m, wd_m, radius_m, scale, centre_offset):
+    """``domains.margin`` for one state (same operations, same order)."""
+    if code == 0:
+        r = radius_m * scale
+        return (dx * dx + dy * dy) / (r * r) - 1.0
+    a = dx * tsin + dy * tcos
+    c = dx * tcos - dy * tsin
+    ld = ld_m * scale
+    wd = wd_m * scale
+    qa = a - centre_offset * ld
+    hw = 0.5 * wd
+    if code == 1:
+        u = qa / (0.5 * ld)
+        w = c / hw
+        return u * u + w * w - 1.0
+    if code == 2:
+        ap = (qa + 0.5 * ld) / ld
+        w = c / hw
+        g1 = w * w - ap
+        g2 = ap - 1.0
+        return g1 if g1 >= g2 else g2
+    q = 0.25 * ld
+    norm = math.sqrt(hw * hw + q * q)
+    ac = abs(c)
+    slanted = (abs(qa) * hw + ac * 0.25 * ld - hw * 0.5 * ld) / norm
+    g2 = ac - hw
+    return (slanted if slanted >= g2 else g2) / hw
+
+
+@_njit
+def _search(a, v, right):
+    """``np.searchsorted(a, v, side="right" if right else "left")`` for one value (binary search)."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < v or (right and a[mid] == v):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+INV_LN2 = 1.4426950408889634
+LN2_HI = 6.93147180369123816490e-01
+LN2_LO = 1.90821492927058770002e-10
+
+
+@_njit
+def _tanh_all(z, n, ib):
+    """z[:n] = tanh(z[:n]) in place, written so the compiler vectorises it (libm's tanh costs about four times
+    as much): (e - 1) / (e + 1) with e = exp(2 z) = 2^m exp(r), |r| <= ln 2 / 2 (Cody-Waite), exp(r) by its
+    Taylor polynomial of degree 13 (truncation below 1e-17) and 2^m built in the bits of ``ib`` (int64, >= n);
+    z clamped to +-20, where tanh rounds to +-1. Within 3e-16 of numpy's tanh (tested)."""
+    fb = ib.view(np.float64)
+    for k in range(n):
+        x = 2.0 * min(max(z[k], -20.0), 20.0)
+        m = np.floor(x * INV_LN2 + 0.5)
+        r = (x - m * LN2_HI) - m * LN2_LO
+        p = 1.0 / 6227020800.0
+        p = 1.0 / 479001600.0 + r * p
+        p = 1.0 / 39916800.0 + r * p
+        p = 1.0 / 3628800.0 + r * p
+        p = 1.0 / 362880.0 + r * p
+        p = 1.0 / 40320.0 + r * p
+        p = 1.0 / 5040.0 + r * p
+        p = 1.0 / 720.0 + r * p
+        p = 1.0 / 120.0 + r * p
+        p = 1.0 / 24.0 + r * p
+        p = 1.0 / 6.0 + r * p
+        p = 0.5 + r * p
+        p = 1.0 + r * p
+        z[k] = 1.0 + r * p
+        ib[k] = (np.int64(m) + 1023) << 52
+    for k in range(n):
+        e = z[k] * fb[k]
+        z[k] = (e - 1.0) / (e + 1.0)
+
+
+@_njit
+def _bounds(code, dx, dy, tsin, tcos, ld, wd, rad, f_hi, f_lo, centre_offset, exact):
+    """``ZoneChecker.classify``'s bounds for one state: 0 outside at scale f_hi, 1 inside at f_lo (or at f_hi when
+    ``exact``), 2 undecided."""
+    if not (_margin(code, dx, dy, tsin, tcos, ld, wd, rad, f_hi, centre_offset) < 0.0):
+        return 0
+    if exact or _margin(code, dx, dy, tsin, tcos, ld, wd, rad, f_lo, centre_offset) < 0.0:
+        return 1
+    return 2
+
+
+BLOCK = 256
+"""Points per block of the batched risk network (``_risk_block``)."""
+
+
+@_njit
+def _risk_block(hdx, hdy, dvx, dvy, n, ds, fp, w, b, dims, acts, ha, hb, ib, out):
+    """``_risk`` for points 0..n-1 (n <= BLOCK) at once, the loops over points innermost (they vectorise):
+    per point the same operations in the same order as ``_risk``."""
+    eps_p, eps_v, tau, ts = fp[0], fp[1], fp[2], fp[3]
+    for p in range(n):
+        dx, dy, vx, vy = hdx[p], hdy[p], dvx[p], dvy[p]
+        r2 = dx * dx + dy * dy + eps_p * eps_p
+        ww = vx * vx + vy * vy + eps_v * eps_v
+        pv = dx * vx + dy * vy
+        tcpa = -pv / ww
+        t_plus = 0.5 * (tcpa + math.sqrt(tcpa * tcpa + tau * tau))
+        mx = dx + vx * t_plus
+        my = dy + vy * t_plus
+        dcpa2 = mx * mx + my * my + eps_p * eps_p
+        ha[0, p] = math.log(math.sqrt(r2) / ds)
+        ha[1, p] = math.asinh(tcpa / ts)
+        ha[2, p] = math.asinh(dcpa2 / (ds * ds))
+    src, dst = ha, hb
+    for layer in range(dims.shape[0]):
+        n_out, n_in = dims[layer, 0], dims[layer, 1]
+        wl = w[layer]
+        act = acts[layer]
+        for k in range(n_out):
+            d = dst[k]
+            for p in range(n):
+                d[p] = 0.0
+            for i in range(n_in):
+                wik = wl[i, k]
+                si = src[i]
+                for p in range(n):
+                    d[p] += wik * si[p]
+            bk = b[layer, k]
+            if act == 1:  # sigmoid = 0.5 (1 + tanh(z / 2))
+                for p in range(n):
+                    d[p] = 0.5 * (d[p] + bk)
+            else:
+                for p in range(n):
+                    d[p] = d[p] + bk
+            if act != 2:
+                _tanh_all(d, n, ib)
+            if act == 1:
+                for p in range(n):
+                    d[p] = 0.5 * (1.0 + d[p])
+        src, dst = dst, src
+    for p in range(n):
+        out[p] = src[0, p]
+
+
+@_njit
+def check_entries(q, f_e, j_e, e_sm, lo, hi, n_sm, key, key_stride, start, tau, along_m, cross_m, psi_tab, v_tab,
+                  stride, ts_f, cross_f, along, sin0, cos0, course0, geo, tgt, shape_code, s_max, exact, use_risk,
+                  gamma, ds, centre_offset, fp, w, b, dims, acts):
+    """Penalised state-moves (bool (n_sm,)) and counts (samples in a bounding box, bound and risk evaluations).
+
+    Entry e: move q[e] from state f_e[e] (index into ts_f / cross_f) against target j_e[e], state-move e_sm[e],
+    chord window [lo[e], hi[e]] (s after the move's start). geo (J, 12): a0, va, c0, vc, ea0, ea1, ec0, ec1,
+    box a_lo, a_hi, c_lo, c_hi (``checks.TargetGeometry``); tgt (J, 11): x0, y0, vx, vy, factor, reach^2,
+    sin / cos of the course, ld, wd, radius. The numpy rounds' structure: round 0 (every 8th check sample and
+    the arrival node), round 1 (the rest) on the entries whose move is not yet penalised; within a round each
+    entry's samples are tested with the bounds up to the first one inside, and the samples the bounds leave
+    undecided go, if their move is still not penalised after the round's bounds, through the risk network in
+    blocks of ``BLOCK``.
+    """
+    bad = np.zeros(n_sm, dtype=np.bool_)
+    counts = np.zeros(3, dtype=np.int64)
+    hmax = max(w.shape[1], 3)
+    ha = np.zeros((hmax, BLOCK))
+    hb = np.zeros((hmax, BLOCK))
+    ib = np.zeros(BLOCK, dtype=np.int64)
+    rk = np.zeros(BLOCK)
+    longest = 1
+    for qq in range(start.shape[0] - 1):
+        longest = max(longest, start[qq + 1] - start[qq])
+    order = np.empty(longest + 1, dtype=np.int64)
+    cap = 1024
+    p_sm = np.empty(cap, dtype=np.int64)
+    p_j = np.empty(cap, dtype=np.int64)
+    p_f = np.empty((6, cap))  # dx, dy (own minus target), the hook's dx, dy, dvx, dvy
+    for rnd in range(2):
+        n_p = 0
+        for e in range(q.shape[0]):
+            sm = e_sm[e]
+            if bad[sm]:
+                continue
+            qq = q[e]
+            f = f_e[e]
+            j = j_e[e]
+            off = qq * key_stride
+            b0 = start[qq] + 1
+            s_lo = max(_search(key, off + lo[e], False), b0)
+            n_smp = max(_search(key, off + hi[e], True) - s_lo, 0)
+            s_hi = s_lo + n_smp
+            k = stride[j]
+            l_lo = -((b0 - s_lo) // k)
+            l_hi = (s_hi - 1 - b0) // k
+            last = start[qq + 1] - 1
+            m = 0
+            if rnd == 0:
+                u = -((-l_lo) // ROUND0)
+                while u * ROUND0 <= l_hi:
+                    order[m] = b0 + u * ROUND0 * k
+                    m += 1
+                    u += 1
+                if (last >= s_lo) and (last < s_hi) and ((last - b0) % k != 0):
+                    order[m] = last
+                    m += 1
+            else:
+                for ell in range(l_lo, l_hi + 1):
+                    if ell % ROUND0 != 0:
+                        order[m] = b0 + ell * k
+                        m += 1
+            if m == 0:
+                continue
+            ts, xc = ts_f[f], cross_f[f]
+            ga0, gva, gc0, gvc = geo[j, 0], geo[j, 1], geo[j, 2], geo[j, 3]
+            ea0, ea1, ec0, ec1 = geo[j, 4], geo[j, 5], geo[j, 6], geo[j, 7]
+            alo, ahi, clo, chi = geo[j, 8], geo[j, 9], geo[j, 10], geo[j, 11]
+            x0, y0, vx, vy, f_j, reach2 = tgt[j, 0], tgt[j, 1], tgt[j, 2], tgt[j, 3], tgt[j, 4], tgt[j, 5]
+            tsin, tcos, ld, wd, rad = tgt[j, 6], tgt[j, 7], tgt[j, 8], tgt[j, 9], tgt[j, 10]
+            f_hi = f_j * s_max
+            code = shape_code[j]
+            for r in range(m):
+                si = order[r]
+                t = ts + tau[si]
+                pa = along + along_m[si]
+                pc = xc + cross_m[si]
+                da = pa - (ga0 + gva * t)
+                dc = pc - (gc0 + gvc * t)
+                a = da * ea0 + dc * ea1
+                c = da * ec0 + dc * ec1
+                if not ((a >= alo) and (a <= ahi) and (c >= clo) and (c <= chi)):
+                    continue
+                counts[0] += 1
+                # ``ZoneChecker.classify`` for this state (``Problem.pair_margins``' arithmetic)
+                x = pa * sin0 + pc * cos0
+                y = pa * cos0 - pc * sin0
+                dx = x - (x0 + vx * t)
+                dy = y - (y0 + vy * t)
+                if not (dx * dx + dy * dy < reach2):  # beyond the reach: outside
+                    continue
+                counts[1] += 1
+                zone = _bounds(code, dx, dy, tsin, tcos, ld, wd, rad, f_hi, f_j, centre_offset, exact)
+                if zone == 0:
+                    continue  # outside at the largest scale
+                if zone == 2:
+                    counts[1] += 1
+                    if n_p == cap:  # between the bounds: for the risk network after the round
+                        cap *= 2
+                        g_sm = np.empty(cap, dtype=np.int64)
+                        g_j = np.empty(cap, dtype=np.int64)
+                        g_f = np.empty((6, cap))
+                        for r2 in range(n_p):
+                            g_sm[r2] = p_sm[r2]
+                            g_j[r2] = p_j[r2]
+                            for c2 in range(6):
+                                g_f[c2, r2] = p_f[c2, r2]
+                        p_sm, p_j, p_f = g_sm, g_j, g_f
+                    psi = course0 + psi_tab[si]
+                    v = v_tab[si]
+                    p_sm[n_p] = sm
+                    p_j[n_p] = j
+                    p_f[0, n_p] = dx
+                    p_f[1, n_p] = dy
+                    p_f[2, n_p] = x0 + vx * t - x
+                    p_f[3, n_p] = y0 + vy * t - y
+                    p_f[4, n_p] = vx - v * math.sin(psi)
+                    p_f[5, n_p] = vy - v * math.cos(psi)
+                    n_p += 1
+                    continue
+                if not exact:
+                    counts[1] += 1
+                bad[sm] = True
+                break
+        # the risk network at the undecided samples of the moves not penalised by the round's bounds
+        n_live = 0
+        for p in range(n_p):
+            if not bad[p_sm[p]]:
+                p_sm[n_live] = p_sm[p]
+                p_j[n_live] = p_j[p]
+                for r in range(6):
+                    p_f[r, n_live] = p_f[r, p]
+                n_live += 1
+        counts[2] += n_live
+        for s0 in range(0, n_live, BLOCK):
+            nb = min(BLOCK, n_live - s0)
+            if use_risk:
+                _risk_block(p_f[2, s0:], p_f[3, s0:], p_f[4, s0:], p_f[5, s0:], nb, ds, fp, w, b, dims, acts,
+                            ha, hb, ib, rk)
+            for p in range(nb):
+                pp = s0 + p
+                j = p_j[pp]
+                sc = (1.0 + gamma * rk[p]) if use_risk else 1.0
+                if _margin(shape_code[j], p_f[0, pp], p_f[1, pp], tgt[j, 6], tgt[j, 7], tgt[j, 8], tgt[j, 9],
+                           tgt[j, 10], sc * tgt[j, 4], centre_offset) < 0.0:
+                    bad[p_sm[pp]] = True
+    return bad, counts
+
+
+@_njit
+def pair_margins(level, j, t, x, y, psi, v, tgt, shape_code, s_max, use_risk, gamma, ds, centre_offset, fp, w, b,
+                 dims, acts):
+    """Margins (n,) of (state, target) pairs as the kernel computes them: level 0 at scale f s_max, 1 at f,
+    2 at the risk scale times f (``ZoneChecker``'s three levels; for the tests against ``Problem.pair_margins``);
+    the risk network through ``_risk_block``, as in ``check_entries``."""
+    n_pts = t.shape[0]
+    out = np.empty(n_pts)
+    hmax = max(w.shape[1], 3)
+    ha = np.zeros((hmax, BLOCK))
+    hb = np.zeros((hmax, BLOCK))
+    ib = np.zeros(BLOCK, dtype=np.int64)
+    rk = np.zeros(n_pts)
+    if level == 2 and use_risk:
+        hf = np.empty((4, n_pts))
+        for n in range(n_pts):
+            jj = j[n]
+            x0, y0, vx, vy = tgt[jj, 0], tgt[jj, 1], tgt[jj, 2], tgt[jj, 3]
+            hf[0, n] = x0 + vx * t[n] - x[n]
+            hf[1, n] = y0 + vy * t[n] - y[n]
+            hf[2, n] = vx - v[n] * math.sin(psi[n])
+            hf[3, n] = vy - v[n] * math.cos(psi[n])
+        for s0 in range(0, n_pts, BLOCK):
+            nb = min(BLOCK, n_pts - s0)
+            _risk_block(hf[0, s0:], hf[1, s0:], hf[2, s0:], hf[3, s0:], nb, ds, fp, w, b, dims, acts, ha, hb, ib,
+                        rk[s0:])
+    for n in range(n_pts):
+        jj = j[n]
+        x0, y0, vx, vy, f_j = tgt[jj, 0], tgt[jj, 1], tgt[jj, 2], tgt[jj, 3], tgt[jj, 4]
+        dx = x[n] - (x0 + vx * t[n])
+        dy = y[n] - (y0 + vy * t[n])
+        if level == 0:
+            s = f_j * s_max
+        elif level == 1:
+            s = f_j
+        else:
+            s = (1.0 + gamma * rk[n]) if use_risk else 1.0
+            s = s * f_j
+        out[n] = _margin(shape_code[jj], dx, dy, tgt[jj, 6], tgt[jj, 7], tgt[jj, 8], tgt[jj, 9], tgt[jj, 10], s,
+                         centre_offset)
+    return out
+
+
+class KernelData:
+    """A zone checker's data as arrays for the kernel; ``make`` returns None when the kernel does not apply."""
+
+    def __init__(self, checker, use_risk, gamma, fp, w, b, dims, acts):
+        problem = checker.problem
+        ta = problem.target_arrays()
+        self.tgt = np.ascontiguousarray(np.column_stack([
+            checker.x0, checker.y0, checker.vx, checker.vy, checker.factor, checker.reach2_m,
+            np.sin(ta["course_rad"]), np.cos(ta["course_rad"]), ta["ld_m"], ta["wd_m"], ta["radius_m"],
+        ]).reshape(-1, 11))
+        self.shape_code = np.array([SHAPE_CODES[tg.shape] for tg in problem.targets], dtype=np.int64)
+        self.s_max = float(checker._s_max)
+        self.exact = bool(checker.exact_by_bounds)
+        self.use_risk = bool(use_risk)
+        self.gamma = float(gamma)
+        self.ds = float(problem.ds_m)
+        self.centre_offset = float(problem.domain_params.centre_offset)
+        self.fp, self.w, self.b, self.dims, self.acts = fp, w, b, dims, acts
+
+    @classmethod
+    def make(cls, checker):
+        if numba is None:
+            return None
+        problem = checker.problem
+        empty = (np.zeros(4), np.zeros((0, 1, 1)), np.zeros((0, 1)), np.zeros((0, 2), dtype=np.int64),
+                 np.zeros(0, dtype=np.int64))
+        if checker.exact_by_bounds:
+            return cls(checker, False, 0.0, *empty)
+        from workbench.risk.network import default_network
+        from workbench.risk.scale import RiskScale
+
+        scale = problem.scale
+        if type(scale) is not RiskScale:
+            return None
+        if scale.gamma == 0.0:
+            return cls(checker, False, 0.0, *empty)
+        net = default_network() if scale.network is None else scale.network
+        folded = net._folded
+        if net.feature_set != "relative" or net.needs_own_velocity or any(a not in ACT_CODES for _, _, a in folded):
+            return None
+        if folded[-1][0].shape[0] != 1:
+            return None
+        p = net.feature_params
+        fp = np.array([p.eps_p_m, p.eps_v_mps, p.tcpa_smooth_s, p.ts_s], dtype=float)
+        h = max(max(wt.shape) for wt, _, _ in folded)
+        w = np.zeros((len(folded), h, h))
+        b = np.zeros((len(folded), h))
+        dims = np.zeros((len(folded), 2), dtype=np.int64)
+        for i, (wt, bias, _) in enumerate(folded):
+            w[i, : wt.shape[1], : wt.shape[0]] = wt.T
+            b[i, : wt.shape[0]] = bias
+            dims[i] = wt.shape
+        acts = np.array([ACT_CODES[a] for _, _, a in folded], dtype=np.int64)
+        return cls(checker, True, scale.gamma, fp, w, b, dims, acts)
+
+    def pair_margins(self, level, j, t, x, y, psi, v):
+        """``pair_margins`` above on this checker's data (float arrays (n,), target indices j)."""
+        f = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (t, x, y, psi, v)]
+        return pair_margins(int(level), np.ascontiguousarray(j, dtype=np.int64).reshape(-1), *f, self.tgt,
+                            self.shape_code, self.s_max, self.use_risk, self.gamma, self.ds, self.centre_offset,
+                            self.fp, self.w, self.b, self.dims, self.acts)
