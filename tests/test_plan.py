@@ -78,3 +78,16 @@ def test_bad_plan_files(plan, tmp_path):
         load_plan(tmp_path / "missing.json")
     with pytest.raises(PlanFileError, match="cannot read"):
         load_plan(tmp_path / "nope.json")
+
+
+def test_atomic_writes_get_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    from workbench.fileio import write_text_atomic
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    path = write_text_atomic(tmp_path / "a.json", "{}\n")
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask
+    assert not list(tmp_path.glob(".*.tmp"))
