@@ -46,8 +46,16 @@ REL_TOL = {
     # iterations on the same path (the result stays within the tolerances above).
     "iterations": (2, 0.1),
 }
+SUFFIX_TOL = {
+    # IPOPT stops at tol 1e-6 on the scaled NLP (positions scaled by 10 km): another CPU's rounding can
+    # move that stopping point by about 1 cm, and the tracking simulation and the verifier's sampled
+    # distances inherit it. A real change of plan moves these by metres.
+    "_margin_m": 0.5, "_distance_nm": 3e-4, "_xte_max_m": 0.5, "_xte_rms_m": 0.5,
+    "_heading_err_max_deg": 0.1, "_rudder_mean_deg": 0.1, "_reversals": 2,
+}
+"""Absolute tolerances of the columns that end so (metres, nm = 0.55 m, degrees, counts)."""
 DEFAULT_ABS, DEFAULT_REL = 1e-3, 1e-3
-"""Other float columns: |a - b| <= 1e-3 + 1e-3 |b| (distances in nm, margins in m, errors in m)."""
+"""Other float columns: |a - b| <= 1e-3 + 1e-3 |b|."""
 
 
 def command(name: str, out: Path) -> list[str]:
@@ -67,7 +75,8 @@ def _close(col: str, a, b) -> bool:
     if col in REL_TOL:
         absolute, relative = REL_TOL[col]
         return abs(fa - fb) <= absolute + relative * abs(fb)
-    tol = ABS_TOL.get(col, DEFAULT_ABS + DEFAULT_REL * abs(fb))
+    suffix = next((v for k, v in SUFFIX_TOL.items() if col.endswith(k)), None)
+    tol = ABS_TOL.get(col, suffix if suffix is not None else DEFAULT_ABS + DEFAULT_REL * abs(fb))
     return abs(fa - fb) <= tol
 
 
