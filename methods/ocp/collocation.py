@@ -27,7 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .transcription import NlpBuilder, OcpModel, Transcription, point_gaps
+from .transcription import NlpBuilder, OcpModel, Transcription
 
 SCHEMES = ("legendre", "radau")
 
@@ -81,7 +81,7 @@ def build_collocation(model: OcpModel, n_intervals: int, degree: int = 3, scheme
         raise ValueError("n_intervals must be >= 1")
     tau_c, C, D, B = collocation_coefficients(d, scheme)
     nx, nu, ne = model.nx, model.nu, model.ne
-    xs, us, es = model.scales()
+    xs, us, _ = model.scales()
     xs_dm, us_dm = ca.DM(xs), ca.DM(us)
 
     # one interval: scaled points (nx, d+1), scaled control, scaled length -> scaled residuals, end state
@@ -113,18 +113,10 @@ def build_collocation(model: OcpModel, n_intervals: int, degree: int = 3, scheme
     cols = np.arange(1, n_points)
     if scheme == "radau":
         cols = cols[(cols % (d + 1)) != 0]  # the interval starts repeat the previous interval's last point
-    extra: list[ca.MX] = []
     path_tau = tau_points[cols]
-    slot_rows, rest_rows = np.zeros((path_tau.size, 0), dtype=int), np.zeros(0, dtype=int)
     X_pp = Z[:, cols.tolist()] * xs_dm
-    if model.n_slots or model.n_rest:
-        slot_rows, rest_rows, extra = nb.path(X_pp, point_gaps(path_tau))
-    X_N = Z[:, -1] * xs_dm
-    e_phys = E * ca.DM(es) if ne else E
-    nb.terminal(X_N, e_phys)
-    J = model.objective(X_N, e_phys, P) / model.J_scale
     opts = dict(ipopt_options or {})
-    nlp, lbg, ubg, rs, solver = nb.finish(J, extra, opts)
+    nlp, lbg, ubg, rs, solver, slot_rows, rest_rows = nb.close(X_pp, path_tau, Z[:, -1] * xs_dm, E, opts)
     w_sym = nlp["x"]
     tr = Transcription(
         kind="collocation", model=model, n_intervals=N, settings={"degree": d, "scheme": scheme},

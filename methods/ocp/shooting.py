@@ -24,7 +24,7 @@ import numpy as np
 
 from workbench.model import rk4_step
 
-from .transcription import NlpBuilder, OcpModel, Transcription, point_gaps
+from .transcription import NlpBuilder, OcpModel, Transcription
 
 
 def build_shooting(model: OcpModel, n_intervals: int, rk4_steps: int = 4,
@@ -35,7 +35,7 @@ def build_shooting(model: OcpModel, n_intervals: int, rk4_steps: int = 4,
     if N < 1 or M < 1:
         raise ValueError("n_intervals and rk4_steps must be >= 1")
     nx, nu, ne = model.nx, model.nu, model.ne
-    xs, us, es = model.scales()
+    xs, us, _ = model.scales()
     xs_dm, us_dm = ca.DM(xs), ca.DM(us)
 
     Xk = ca.SX.sym("X", nx)
@@ -73,16 +73,8 @@ def build_shooting(model: OcpModel, n_intervals: int, rk4_steps: int = 4,
         taus.append((k + 1) / N)
     X_pp = ca.horzcat(*cols)
     path_tau = np.asarray(taus)
-    extra: list[ca.MX] = []
-    slot_rows, rest_rows = np.zeros((path_tau.size, 0), dtype=int), np.zeros(0, dtype=int)
-    if model.n_slots or model.n_rest:
-        slot_rows, rest_rows, extra = nb.path(X_pp, point_gaps(path_tau))
-    X_N = X[:, -1] * xs_dm
-    e_phys = E * ca.DM(es) if ne else E
-    nb.terminal(X_N, e_phys)
-    J = model.objective(X_N, e_phys, P) / model.J_scale
     opts = dict(ipopt_options or {})
-    nlp, lbg, ubg, rs, solver = nb.finish(J, extra, opts)
+    nlp, lbg, ubg, rs, solver, slot_rows, rest_rows = nb.close(X_pp, path_tau, X[:, -1] * xs_dm, E, opts)
     tr = Transcription(
         kind="shooting", model=model, n_intervals=N, settings={"rk4_steps": M},
         nlp=nlp, ix_points=ix, tau_points=np.arange(N + 1) / N, mesh=np.arange(N + 1),

@@ -436,6 +436,20 @@ class NlpBuilder:
             extra.append(ca.vec(Qr))
         return slot_rows, rest_rows, extra
 
+    def close(self, X_pp: ca.MX, path_tau: np.ndarray, X_N: ca.MX, E: ca.MX, options: dict[str, Any]) -> tuple:
+        """The part both transcriptions end with: the zone constraints at the path points X_pp (nx, n_pp,
+        physical; times path_tau, fractions of t_f), the terminal conditions at X_N (physical) with the
+        scaled extra variables E, the scaled objective, and the solver.
+
+        Returns (nlp, lbg, ubg, row scales, solver, slot_rows, rest_rows).
+        """
+        m = self.model
+        slot_rows, rest_rows, extra = self.path(X_pp, point_gaps(path_tau))
+        e_phys = E * ca.DM(m.scales()[2]) if m.ne else E
+        self.terminal(X_N, e_phys)
+        J = m.objective(X_N, e_phys, self.P_global) / m.J_scale
+        return (*self.finish(J, extra, options), slot_rows, rest_rows)
+
     def finish(self, J: ca.MX, extra_params: list[ca.MX], options: dict[str, Any]):
         """(nlp dict, lbg, ubg, row scales, solver)."""
         nlp = {"x": ca.vertcat(*self.w_parts), "p": ca.vertcat(self.P_global, *extra_params), "f": J,
