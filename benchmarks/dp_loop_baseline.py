@@ -20,8 +20,8 @@ import numpy as np
 
 from methods.dp.checks import TargetGeometry, check_samples
 from methods.dp.layout import edge_id
-from methods.dp.planner import BOUND_SLACKS, DynamicProgramming
-from methods.dp.recursion import Forward, final_state
+from methods.dp.planner import DynamicProgramming
+from methods.dp.recursion import Forward
 
 
 def loop_forward(grid, table, lay, checker, penalty, forbidden=None, bound=math.inf, speed0_ms=None,
@@ -159,19 +159,8 @@ class LoopDynamicProgramming(DynamicProgramming):
 
     name = "dp_loop"
 
-    def search(self, problem, grid, table, lay, checker, forbidden, totals, cache=None) -> tuple:
+    def forward_pass(self, grid, table, lay, checker, penalty, forbidden, bound, speed0_ms, cache):
+        """``loop_forward`` in place of the vectorised recursion; the search around it is the planner's."""
         store = cache.entries if cache is not None else None  # this solve's cache, keyed (stage, state) here
-        straight_s = problem.horizon_m / problem.speed0_ms
-        penalty = math.inf if self.strict else float(self.penalty_s)
-        passes = 0
-        for slack in (*BOUND_SLACKS, None):
-            bound = math.inf if slack is None else straight_s * (1.0 + slack)
-            fw = loop_forward(grid, table, lay, checker, math.inf if slack is not None else penalty, forbidden,
-                              bound=bound, speed0_ms=problem.speed0_ms, cache=store)
-            passes += 1
-            for key in totals:
-                totals[key] += fw.stats[key]
-            stage, state, j_dp = final_state(fw, grid, problem.speed0_ms)
-            if state >= 0 and j_dp <= bound:
-                break
-        return fw, stage, state, j_dp, passes
+        return loop_forward(grid, table, lay, checker, penalty, forbidden, bound=bound, speed0_ms=speed0_ms,
+                            cache=store)

@@ -124,6 +124,11 @@ class DynamicProgramming:
         return checker
 
     # ------------------------------------------------------------------ the method
+    def forward_pass(self, grid, table, lay, checker, penalty, forbidden, bound, speed0_ms, cache):
+        """One Bellman recursion over the grid (``recursion.forward``); benchmarks/dp_loop_baseline.py
+        replaces it with its plain-Python loop and keeps the rest of the search."""
+        return forward(grid, table, lay, checker, penalty, forbidden, bound=bound, speed0_ms=speed0_ms, cache=cache)
+
     def search(self, problem, grid, table, lay, checker, forbidden, totals, cache=None) -> tuple:
         """Branch and bound: recursions with growing bounds on J, then one without a bound.
 
@@ -137,8 +142,8 @@ class DynamicProgramming:
         passes = 0
         for slack in (*BOUND_SLACKS, None):
             bound = math.inf if slack is None else straight_s * (1.0 + slack)
-            fw = forward(grid, table, lay, checker, math.inf if slack is not None else penalty, forbidden,
-                         bound=bound, speed0_ms=problem.speed0_ms, cache=cache)
+            fw = self.forward_pass(grid, table, lay, checker, math.inf if slack is not None else penalty, forbidden,
+                                   bound=bound, speed0_ms=problem.speed0_ms, cache=cache)
             passes += 1
             for key in totals:
                 totals[key] += fw.stats[key]
