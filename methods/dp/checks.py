@@ -270,25 +270,34 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
     found[2].append(edge_id(lay, sm_q[bad], sm_dest[bad]))
 
 
-def _check_rounds(grid, table, lay, checker, geo, q, f_e, j_e, e_sm, lo, hi, n_sm, t_s, along, cross, counters):
-    """The numpy path of ``_check_states``' last step (the reference of ``kernel.check_entries``): the check
-    samples of (move, target) entries in their chord windows, in two rounds; returns the penalised state-moves
-    (bool (n_sm,))."""
-    # the samples (never the start) whose times fall in [lo, hi]
+def _sample_comb(lay, table, q, lo, hi, k):
+    """Which check samples of moves q (n,) fall in their time windows [lo, hi] (n,), seconds.
+
+    The samples (never the start) of move q whose times fall in [lo, hi] are [s_lo, s_hi); target j's
+    check samples (``check_samples``) among them are b + l k for l = l_lo..l_hi (b = the move's first
+    sample after its start, k (scalar or (n,)) the target's stride), plus the move's last sample (its
+    arrival node) where ``extra``: it is in the window but off that comb. Returns (b, l_lo, l_hi, last,
+    extra), arrays (n,).
+    """
     off = q * lay.key_stride
     s_lo = np.maximum(np.searchsorted(lay.key, off + lo, side="left"), table.start[q] + 1)
     n_smp = np.maximum(np.searchsorted(lay.key, off + hi, side="right") - s_lo, 0)
-    # target j's check samples of move q (``check_samples``) that fall in [s_lo, s_hi): sample
-    # b + l k for l = l_lo..l_hi (b = the move's first sample after its start, k the target's stride),
-    # and the move's last sample (its arrival node) when it is off that comb. Two rounds: l % 8 == 0
-    # and the arrival first, then the others only for moves not yet penalised (one inside is enough).
-    k = geo.stride[j_e]
     b = table.start[q] + 1
     s_hi = s_lo + n_smp
     l_lo = -((b - s_lo) // k)  # ceil((s_lo - b) / k)
     l_hi = (s_hi - 1 - b) // k
     last = table.start[q + 1] - 1
     extra = (last >= s_lo) & (last < s_hi) & ((last - b) % k != 0)
+    return b, l_lo, l_hi, last, extra
+
+
+def _check_rounds(grid, table, lay, checker, geo, q, f_e, j_e, e_sm, lo, hi, n_sm, t_s, along, cross, counters):
+    """The numpy path of ``_check_states``' last step (the reference of ``kernel.check_entries``): the check
+    samples of (move, target) entries in their chord windows, in two rounds; returns the penalised state-moves
+    (bool (n_sm,))."""
+    # two rounds: l % 8 == 0 and the arrival first, then the others only for moves not yet penalised
+    k = geo.stride[j_e]
+    b, l_lo, l_hi, last, extra = _sample_comb(lay, table, q, lo, hi, k)
     cross_e, ts_e = cross[f_e], t_s[f_e]
     bad = np.zeros(n_sm, dtype=bool)
     for rnd, stride in enumerate(ROUND_STRIDES):
@@ -367,21 +376,9 @@ def _check_target(j, n, grid, table, lay, checker, geo, f_idx, km, i_s, t_s, alo
     if q.size == 0:
         return None
     counters["move_target_checks"] += int(q.size)
-    # the samples (never the start) whose times fall in [lo, hi]
-    off = q * lay.key_stride
-    s_lo = np.maximum(np.searchsorted(lay.key, off + lo, side="left"), table.start[q] + 1)
-    n_smp = np.maximum(np.searchsorted(lay.key, off + hi, side="right") - s_lo, 0)
-    # target j's check samples of move q (``check_samples``) that fall in [s_lo, s_hi): sample
-    # b + l k for l = l_lo..l_hi (b = the move's first sample after its start, k the target's stride),
-    # and the move's last sample (its arrival node) when it is off that comb. Two rounds: l % 4 == 0
-    # and the arrival first, then the others only for moves not yet penalised (one inside is enough).
+    # two rounds: l % 4 == 0 and the arrival first, then the others only for moves not yet penalised
     k = int(geo.stride[j])
-    b = table.start[q] + 1
-    s_hi = s_lo + n_smp
-    l_lo = -((b - s_lo) // k)  # ceil((s_lo - b) / k)
-    l_hi = (s_hi - 1 - b) // k
-    last = table.start[q + 1] - 1
-    extra = (last >= s_lo) & (last < s_hi) & ((last - b) % k != 0)
+    b, l_lo, l_hi, last, extra = _sample_comb(lay, table, q, lo, hi, k)
     m_p = np.maximum(l_hi - l_lo + 1, 0) + extra
     pair_of = np.repeat(np.arange(q.size), m_p)
     ell = l_lo[pair_of] + np.arange(pair_of.size) - np.repeat(np.cumsum(m_p) - m_p, m_p)
