@@ -9,6 +9,7 @@ from scipy.integrate import solve_ivp
 
 from workbench.errors import UnknownNameError
 from workbench.model import (
+    SIM_CHUNK,
     dynamics,
     initial_state,
     rk4_step,
@@ -107,6 +108,36 @@ def test_batched_dynamics_equal_single():
     for i in range(4):
         for j in range(3):
             np.testing.assert_array_equal(batch[i, j], dynamics(x[i, j], u[i, j], p))
+
+
+def _numpy_loop(p, x0, u_seq, dt, substeps):
+    """The reference ``simulate`` replaces: rk4_step on numpy arrays, one Python iteration per step."""
+    x = np.asarray(x0, float)
+    out = [x]
+    for u in u_seq:
+        for _ in range(substeps):
+            x = rk4_step(x, u, dt / substeps, p)
+        out.append(x)
+    return np.stack(out)
+
+
+@pytest.mark.parametrize("name", PRESET_NAMES)
+@pytest.mark.parametrize("batch", [(), (3,), (2, 2)])
+def test_simulate_equals_the_numpy_step_loop_bit_for_bit(name, batch):
+    # simulate evaluates the traced rk4_step in CasADi chunks of SIM_CHUNK steps: the same operations,
+    # so the same floats; 0, 1 and 2 * 256 + 1 steps cover empty input, one chunk and a padded last chunk
+    p = PRESETS[name]
+    rng = np.random.default_rng(7)
+    for n, substeps in ((0, 1), (1, 3), (2 * SIM_CHUNK + 1, 2)):
+        x0 = initial_state(p.service_speed_ms, 0.4) + rng.normal(0.0, 0.01, batch + (6,))
+        u = np.stack([rng.uniform(-0.6, 0.6, (n,) + batch), rng.uniform(0.0, 1.2 * p.service_rpm, (n,) + batch)], -1)
+        got = simulate(p, x0, u, 2.5, substeps)
+        assert got.shape == (n + 1,) + batch + (6,)
+        np.testing.assert_array_equal(got, _numpy_loop(p, x0, u, 2.5, substeps))
+    # one control sequence (N, 2) held by every state of a batch, as numpy broadcasting allowed
+    x0 = np.tile(initial_state(p.service_speed_ms, 0.0), (4, 1))
+    u = np.tile([0.1, p.service_rpm], (5, 1))
+    np.testing.assert_array_equal(simulate(p, x0, u, 1.0), _numpy_loop(p, x0, u, 1.0, 1))
 
 
 def test_rk4_is_fourth_order_against_scipy():
