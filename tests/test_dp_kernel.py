@@ -114,3 +114,95 @@ def test_kernel_and_numpy_agree_with_speed_changes():
     problem = compile_problem(load_scenario(path), "ellipse")
     kw = dict(mesh_nm=2.0, maneuver="course+speed")
     _same_plan(DynamicProgramming(**kw).solve(problem), DynamicProgramming(kernel="numpy", **kw).solve(problem))
+
+
+def _stage_states(problem, method, fw, n):
+    """Stage n's finite states of a forward pass: (km, i_s, t_s, cross, along) as ``checks._check_states`` has them."""
+    grid = method.lattice(problem)[0]
+    fin = np.flatnonzero(np.isfinite(fw.cost[n]))
+    i_s = fin % grid.n_lateral
+    return fin // grid.n_lateral, i_s, fw.time[n][fin], grid.cross_m(i_s), n * grid.dx_m
+
+
+@pytest.mark.parametrize(("name", "shape"), [("table1", "ellipse"), ("many34_ds03", "circle"), ("head_on", "hexagon")])
+def test_compiled_screens_give_numpys_entries(name, shape):
+    """``kernel.near_states`` / ``kernel.stage_entries`` give the (state, target) pairs, state-moves and (move,
+    target) entries with their chord windows of the numpy screens (``checks._near_states`` / ``_stage_entries``),
+    bit for bit and in the same order, on every stage of a pass without a bound."""
+    from methods.dp.checks import TargetGeometry, _near_states, _stage_entries
+    from methods.dp.recursion import forward
+
+    problem = compile_problem(load_scenario(next(p for p in SCENARIOS if p.stem == name)), shape)
+    method = DynamicProgramming()
+    grid, table, lay = method.lattice(problem)
+    checker = method.checker(problem)
+    geo = TargetGeometry(grid, checker, table.sample_dt_s)
+    fw = forward(grid, table, lay, checker, method.penalty_s, speed0_ms=problem.speed0_ms, compiled=True)
+    n_entries = 0
+    for n in range(grid.n_stages):
+        km, i_s, t_s, cross, along = _stage_states(problem, method, fw, n)
+        near = K.near_states(km, t_s, cross, along, lay.km_box, geo.table, geo.reach)
+        np.testing.assert_array_equal(near, _near_states(km, t_s, cross, along, lay, geo))
+        if not near.any():
+            continue
+        counters = {"state_target_pairs": 0}
+        ref = _stage_entries(n, near, km, i_s, t_s, cross, along, grid, table, lay, geo, counters)
+        *got, n_pairs = K.stage_entries(n, near, km, i_s, t_s, cross, along, grid.n_lateral, grid.n_stages,
+                                        lay.sub_box, lay.sub_start, lay.sub_moves, table.dk, table.span, lay.chord_ms,
+                                        lay.dev_m, table.duration_s, geo.table, geo.reach)
+        assert n_pairs == counters["state_target_pairs"]
+        if ref is None:
+            assert got[0].size == 0
+            continue
+        for a, b in zip(got, ref, strict=True):
+            np.testing.assert_array_equal(a, b)
+        n_entries += ref[0].size
+    assert n_entries > 1000
+
+
+@pytest.mark.parametrize("strict", [False, True])
+@pytest.mark.parametrize(("name", "maneuver"), [("table1", "course"), ("table1_restricted", "course+speed")])
+def test_compiled_pull_gives_numpys_recursion(name, maneuver, strict):
+    """``recursion.pull_stage`` gives the numpy pull's costs, times and chosen slots bit for bit, with and
+    without a bound, with forbidden edges."""
+    from methods.dp.recursion import forward
+
+    problem = compile_problem(load_scenario(next(p for p in SCENARIOS if p.stem == name)), "ellipse")
+    method = DynamicProgramming(mesh_nm=2.0, maneuver=maneuver)
+    grid, table, lay = method.lattice(problem)
+    checker = method.checker(problem)
+    penalty = np.inf if strict else method.penalty_s
+    forbidden = {3: [np.arange(0, lay.n_edges, 7)]}
+    for bound in (np.inf, 1.01 * problem.horizon_m / problem.speed0_ms):
+        a, b = (forward(grid, table, lay, checker, penalty, forbidden, bound=bound, speed0_ms=problem.speed0_ms,
+                        compiled=c) for c in (False, True))
+        for key in ("cost", "time", "pred"):
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+        assert a.stats == b.stats
+
+
+@pytest.mark.parametrize("clearance_m", [6.0, 500.0])
+@pytest.mark.parametrize(("name", "shape"), [("table1", "ellipse"), ("many34_ds03", "parabola")])
+def test_compiled_recheck_gives_numpys(name, shape, clearance_m):
+    """The final re-check compiled: ``trajectory.near_intervals`` gives ``_near_intervals``' intervals, and
+    ``kernel.inside_pairs`` the numpy ``ZoneChecker.inside_pairs``' decisions and evaluation counts."""
+    from methods.dp.trajectory import _fine_points, _near_intervals, near_intervals
+
+    problem = compile_problem(load_scenario(next(p for p in SCENARIOS if p.stem == name)), shape)
+    method = DynamicProgramming()
+    states = method.solve(problem).states
+    checker = method.checker(problem, clearance_m)
+    got = near_intervals(states, np.sin(states[:, 2]), np.cos(states[:, 2]), checker.x0, checker.y0, checker.vx,
+                         checker.vy, checker.speed, checker.reach_m, np.sin(checker.course_rad),
+                         np.cos(checker.course_rad), checker.box_m)
+    ref = _near_intervals(checker, states)
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    j, seg, ends = ref
+    pts, of = _fine_points(states, seg, 2.0 / (float(states[:, 4].max()) + checker.speed[j]), ends)
+    args = (j[of], pts[:, 5], pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 4])
+    inside = checker.inside_pairs(*args)
+    counts = dict(checker.evaluations)
+    checker.kernel, checker.evaluations = None, {"bound": 0, "risk": 0}
+    np.testing.assert_array_equal(inside, checker.inside_pairs(*args))
+    assert counts == checker.evaluations and counts["risk"] > 0

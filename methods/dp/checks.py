@@ -22,7 +22,10 @@ and one ``ZoneChecker.risk_inside`` call (the risk network, only at the samples 
 undecided, on moves not yet known to enter some zone). A stage with more than ``BATCH_PAIRS``
 pairs (finer meshes) is checked one target at a time instead (``_check_target``, with
 ``ZoneChecker.inside``): there the arrays are large and the target's data as scalars beat
-gathering it per move and sample. Both give the same penalised moves (tested).
+gathering it per move and sample. Both give the same penalised moves (tested). With the compiled
+kernel (``checker.kernel``) the screens, the expansions and the batched samples run in numba
+(``kernel.near_states``, ``kernel.stage_entries``, ``kernel.check_entries``); the numpy functions
+here are their reference (the same entries, tested).
 
 Check stride. Between two check samples the relative path (length l) can dip into a smooth
 convex zone by at most about l^2 / (8 rho), rho the smallest curvature radius of its boundary;
@@ -39,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .grid import Grid
-from .kernel import check_entries
+from .kernel import check_entries, near_states, stage_entries
 from .layout import SUBS, edge_id
 from .moves import MoveTable
 from .zones import INSIDE, UNDECIDED
@@ -129,7 +132,7 @@ def check_from_stage(n, grid, table, lay, checker, geo, c_row, t_row, pending, c
     if fin.size:
         _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found)
     owner, dest, eid = (np.concatenate(f) if f else np.zeros(0, dtype=np.int64) for f in found)
-    for st in np.unique(dest):
+    for st in (np.unique(dest) if dest.size else ()):
         pending.setdefault(int(st), []).append(eid[dest == st])
     if cache is not None:
         if entry is not None:  # states re-checked at another time replace their old results
@@ -154,29 +157,24 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
     (move, target) entries, screened by the move's chord, expanded to the check samples in the chord's
     window, and the samples inside a target's bounding box are classified with the risk bounds in one
     ``ZoneChecker.classify`` call; the risk network is evaluated (``ZoneChecker.risk_inside``, two rounds)
-    only at undecided samples of moves not yet known to enter some zone.
+    only at undecided samples of moves not yet known to enter some zone. With the compiled kernel
+    (``checker.kernel``) the screens and expansions are ``kernel.near_states`` / ``kernel.stage_entries``
+    and the samples ``kernel.check_entries``, the same steps in the same order.
     """
     n_lat = grid.n_lateral
     km, i_s = fin // n_lat, fin % n_lat
     t_s = t_row[fin]
     along = n * grid.dx_m
     cross = grid.cross_m(i_s)
-    # (state, target): the moves' reach box against the box swept by the target's zone reach
-    box = lay.km_box[km]
-    t_end = t_s + box[:, 3]
-    ta1 = geo.a0[None, :] + geo.va[None, :] * t_s[:, None]
-    ta2 = geo.a0[None, :] + geo.va[None, :] * t_end[:, None]
-    tc1 = geo.c0[None, :] + geo.vc[None, :] * t_s[:, None]
-    tc2 = geo.c0[None, :] + geo.vc[None, :] * t_end[:, None]
-    r = geo.reach[None, :]
-    near = ((np.maximum(ta1, ta2) + r > along) & (np.minimum(ta1, ta2) - r < along + box[:, 0:1])
-            & (np.maximum(tc1, tc2) + r > (cross + box[:, 1])[:, None])
-            & (np.minimum(tc1, tc2) - r < (cross + box[:, 2])[:, None]))
-    pf, pj = np.nonzero(near)
-    if pf.size == 0:
+    if checker.kernel is not None:
+        near = near_states(km, t_s, cross, float(along), lay.km_box, geo.table, geo.reach)
+    else:
+        near = _near_states(km, t_s, cross, along, lay, geo)
+    n_near = int(np.count_nonzero(near))
+    if n_near == 0:
         return
-    if pf.size > BATCH_PAIRS:  # a large stage: one target at a time, each with scalar target data
-        counters["state_target_pairs"] += int(pf.size)
+    if n_near > BATCH_PAIRS:  # a large stage: one target at a time, each with scalar target data
+        counters["state_target_pairs"] += n_near
         for j in np.flatnonzero(near.any(axis=0)):
             res = _check_target(int(j), n, grid, table, lay, checker, geo, np.flatnonzero(near[:, j]), km, i_s,
                                 t_s, along, cross, counters)
@@ -185,6 +183,69 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
                 found[1].append(res[1])
                 found[2].append(res[2])
         return
+    _check_batched(n, fin, near, km, i_s, t_s, cross, along, grid, table, lay, checker, geo, counters, found)
+
+
+def _check_batched(n, fin, near, km, i_s, t_s, cross, along, grid, table, lay, checker, geo, counters, found):
+    """``_check_states`` for a stage of at most ``BATCH_PAIRS`` near (state, target) pairs (``near`` (F, J)):
+    all targets at once, from the subgroup screen to the penalised moves (appended to ``found``)."""
+    n_lat = grid.n_lateral
+    kd = checker.kernel
+    if kd is not None:
+        *entries, n_pairs = stage_entries(n, near, km, i_s, t_s, cross, float(along), n_lat, grid.n_stages,
+                                          lay.sub_box, lay.sub_start, lay.sub_moves, table.dk, table.span,
+                                          lay.chord_ms, lay.dev_m, table.duration_s, geo.table, geo.reach)
+        counters["state_target_pairs"] += int(n_pairs)
+    else:
+        entries = _stage_entries(n, near, km, i_s, t_s, cross, along, grid, table, lay, geo, counters)
+    if entries is None:
+        return
+    q, f_e, j_e, e_sm, lo, hi, sm_f, sm_q, sm_dest = entries
+    if q.size == 0:
+        return
+    counters["move_target_checks"] += int(q.size)
+    if kd is not None:  # the compiled kernel: the same samples and tests per entry, stopping at the first inside
+        bad, counts = check_entries(
+            q, f_e, j_e, e_sm, lo, hi, sm_q.size, lay.key, float(lay.key_stride), table.start, table.tau_s,
+            table.along_m, table.cross_m, table.psi_rad, table.v_ms, geo.stride, t_s, cross, float(along), geo.sin0,
+            geo.cos0, float(grid.course0_rad), geo.table, kd.tgt, kd.shape_code, kd.s_max, kd.exact, kd.use_risk,
+            kd.gamma, kd.ds, kd.centre_offset, kd.fp, kd.w, kd.b, kd.dims, kd.acts)
+        counters["margin_evaluations"] += int(counts[0])
+        checker.evaluations["bound"] += int(counts[1])
+        checker.evaluations["risk"] += int(counts[2])
+    else:
+        bad = _check_rounds(grid, table, lay, checker, geo, q, f_e, j_e, e_sm, lo, hi, sm_q.size, t_s, along,
+                            cross, counters)
+    bad = np.flatnonzero(bad)
+    if bad.size == 0:
+        return
+    counters["penalised_moves"] += int(bad.size)
+    found[0].append(fin[sm_f[bad]])
+    found[1].append(n + table.span[sm_q[bad]])
+    found[2].append(edge_id(lay, sm_q[bad], sm_dest[bad]))
+
+
+def _near_states(km, t_s, cross, along, lay, geo) -> np.ndarray:
+    """(F, J) bool: the reach box of the moves leaving state f (``Layout.km_box``, at along-track ``along`` (m),
+    cross-track ``cross`` (F,) m, from time ``t_s`` (F,) s) meets the box swept by target j's zone reach."""
+    box = lay.km_box[km]
+    t_end = t_s + box[:, 3]
+    ta1 = geo.a0[None, :] + geo.va[None, :] * t_s[:, None]
+    ta2 = geo.a0[None, :] + geo.va[None, :] * t_end[:, None]
+    tc1 = geo.c0[None, :] + geo.vc[None, :] * t_s[:, None]
+    tc2 = geo.c0[None, :] + geo.vc[None, :] * t_end[:, None]
+    r = geo.reach[None, :]
+    return ((np.maximum(ta1, ta2) + r > along) & (np.minimum(ta1, ta2) - r < along + box[:, 0:1])
+            & (np.maximum(tc1, tc2) + r > (cross + box[:, 1])[:, None])
+            & (np.minimum(tc1, tc2) - r < (cross + box[:, 2])[:, None]))
+
+
+def _stage_entries(n, near, km, i_s, t_s, cross, along, grid, table, lay, geo, counters):
+    """The numpy path of ``kernel.stage_entries`` (its reference): from the near (state, target) pairs (``near``
+    (F, J)) to the (move, target) entries (q, f_e, j_e, e_sm, lo, hi) and the state-moves (sm_f, sm_q, sm_dest);
+    None when no pair passes the subgroup screen."""
+    n_lat = grid.n_lateral
+    pf, pj = np.nonzero(near)
     # the same for the near pairs with the reach box of each subgroup of the state's moves (``Layout.sub_box``)
     subs = km[pf][:, None] * SUBS + np.arange(SUBS)  # (P, SUBS)
     sb = lay.sub_box[subs]
@@ -199,12 +260,12 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
             & (lay.sub_start[subs + 1] > lay.sub_start[subs]))
     p_i, s_i = np.nonzero(near)
     if p_i.size == 0:
-        return
+        return None
     pc_, pj = pf[p_i] * SUBS + s_i, pj[p_i]  # (state x subgroup, target) pairs
     counters["state_target_pairs"] += int(pc_.size)
     # the moves of the (state, subgroup) combinations with a near target, kept when they end on the
     # lattice: "state-moves"
-    mark = np.zeros(fin.size * SUBS, dtype=bool)
+    mark = np.zeros(km.size * SUBS, dtype=bool)
     mark[pc_] = True
     combos = np.flatnonzero(mark)
     fs = combos // SUBS
@@ -218,7 +279,7 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
     sm_dest = i_s[sm_f] + table.dk[sm_q]
     keep = (sm_dest >= 0) & (sm_dest < n_lat) & (n + table.span[sm_q] <= grid.n_stages)
     sm_f, sm_q, sm_dest, sm_c = sm_f[keep], sm_q[keep], sm_dest[keep], sm_c[keep]
-    sm_cnt = np.bincount(sm_c, minlength=fin.size * SUBS)
+    sm_cnt = np.bincount(sm_c, minlength=km.size * SUBS)
     sm_start = np.cumsum(sm_cnt) - sm_cnt
     # (move, target) entries: every pair's state-moves
     cnt = sm_cnt[pc_]
@@ -244,30 +305,7 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
     lo2, hi2 = _slab(p2, wa * ec0 + wc * ec1, bx[2] - dev, bx[3] + dev, dur)
     lo, hi = np.maximum(lo1, lo2), np.minimum(hi1, hi2)
     hit = np.flatnonzero(lo <= hi)
-    if hit.size == 0:
-        return
-    q, f_e, j_e, e_sm, lo, hi = q[hit], f_e[hit], j_e[hit], e_sm[hit], lo[hit], hi[hit]
-    counters["move_target_checks"] += int(q.size)
-    kd = getattr(checker, "kernel", None)
-    if kd is not None:  # the compiled kernel: the same samples and tests per entry, stopping at the first inside
-        bad, counts = check_entries(
-            q, f_e, j_e, e_sm, lo, hi, sm_q.size, lay.key, float(lay.key_stride), table.start, table.tau_s,
-            table.along_m, table.cross_m, table.psi_rad, table.v_ms, geo.stride, t_s, cross, float(along), geo.sin0,
-            geo.cos0, float(grid.course0_rad), geo.table, kd.tgt, kd.shape_code, kd.s_max, kd.exact, kd.use_risk,
-            kd.gamma, kd.ds, kd.centre_offset, kd.fp, kd.w, kd.b, kd.dims, kd.acts)
-        counters["margin_evaluations"] += int(counts[0])
-        checker.evaluations["bound"] += int(counts[1])
-        checker.evaluations["risk"] += int(counts[2])
-    else:
-        bad = _check_rounds(grid, table, lay, checker, geo, q, f_e, j_e, e_sm, lo, hi, sm_q.size, t_s, along,
-                            cross, counters)
-    bad = np.flatnonzero(bad)
-    if bad.size == 0:
-        return
-    counters["penalised_moves"] += int(bad.size)
-    found[0].append(fin[sm_f[bad]])
-    found[1].append(n + table.span[sm_q[bad]])
-    found[2].append(edge_id(lay, sm_q[bad], sm_dest[bad]))
+    return q[hit], f_e[hit], j_e[hit], e_sm[hit], lo[hit], hi[hit], sm_f, sm_q, sm_dest
 
 
 def _sample_comb(lay, table, q, lo, hi, k):

@@ -1,7 +1,10 @@
-"""Compiled (numba) check of a stage's (move, target) samples: the bounds and the risk network.
+"""Compiled (numba) checks of a stage's moves: the screens, the (move, target) samples, the risk network.
 
-``checks._check_states`` screens a stage's (move, target) entries with numpy down to the chord
-windows; ``check_entries`` then does in one call what the numpy rounds (``checks._check_rounds``) do
+``near_states`` and ``stage_entries`` are ``checks._check_states``' screens and expansions (its
+numpy ``_near_states`` and ``_stage_entries``, the same arithmetic in the same order, so the same
+entries): the (state, target) reach-box screen, the per-subgroup screen, the state-moves and the
+(move, target) entries whose chord crosses the target's bounding box, with their chord windows.
+``check_entries`` then does in one call what the numpy rounds (``checks._check_rounds``) do
 with ``ZoneChecker.classify`` and ``ZoneChecker.risk_inside``: in two rounds (every 8th check sample
 and the arrival node, then the rest for the moves not yet penalised), per entry the target's check
 samples in the window, the bounding-box screen, the reach screen and the constant-scale bounds
@@ -16,9 +19,14 @@ the order). The margins can differ from numpy's in the last bits (BLAS's order o
 the exp-based tanh, libm against numpy's elementwise functions): ``tests/test_dp_kernel.py`` checks
 them to 1e-12 and the plans equal.
 
+``inside_pairs`` is ``ZoneChecker.inside_pairs`` (the final re-check's points) with the same bounds and
+network.
+
 Used when numba imports and the problem's scale hook is one the kernel knows: a ``RiskScale`` whose
 network uses the ``relative`` features with tanh / sigmoid / identity layers, or any hook with
-``max_scale <= 1`` (the bounds are exact there). Otherwise ``checks`` keeps the numpy path.
+``max_scale <= 1`` (the bounds are exact there). Otherwise ``checks`` keeps the numpy path. (The
+recursion's compiled pull, ``recursion.pull_stage``, and the re-check's interval screen,
+``trajectory.near_intervals``, use ``njit`` from here.)
 """
 
 from __future__ import annotations
@@ -41,14 +49,17 @@ ROUND0 = 8
 
 
 def available() -> bool:
+    """Whether numba imports (the compiled paths of ``kernel``, ``recursion`` and ``trajectory`` apply)."""
     return numba is not None
 
 
-def _njit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if numba is not None else fn
+def njit(fn):
+    """``numba.njit(cache=True, nogil=True)``: compiled once, the machine code cached in ``__pycache__``
+    (``fn`` itself when numba is missing; the planner then keeps the numpy paths)."""
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn) if numba is not None else fn
 
 
-@_njit
+@njit
 def _margin(code, dx, dy, tsin, tcos, ld_m, wd_m, radius_m, scale, centre_offset):
     """``domains.margin`` for one state (same operations, same order)."""
     if code == 0:
@@ -78,10 +89,10 @@ def _margin(code, dx, dy, tsin, tcos, ld_m, wd_m, radius_m, scale, centre_offset
     return (slanted if slanted >= g2 else g2) / hw
 
 
-@_njit
-def _search(a, v, right):
-    """``np.searchsorted(a, v, side="right" if right else "left")`` for one value (binary search)."""
-    lo, hi = 0, a.shape[0]
+@njit
+def _search(a, v, right, lo, hi):
+    """``np.searchsorted(a, v, side="right" if right else "left")`` for one value (binary search), given that the
+    answer lies in [lo, hi] (a[:lo] before v, a[hi:] after it)."""
     while lo < hi:
         mid = (lo + hi) >> 1
         if a[mid] < v or (right and a[mid] == v):
@@ -96,7 +107,7 @@ LN2_HI = 6.93147180369123816490e-01
 LN2_LO = 1.90821492927058770002e-10
 
 
-@_njit
+@njit
 def _tanh_all(z, n, ib):
     """z[:n] = tanh(z[:n]) in place, written so the compiler vectorises it (libm's tanh costs about four times
     as much): (e - 1) / (e + 1) with e = exp(2 z) = 2^m exp(r), |r| <= ln 2 / 2 (Cody-Waite), exp(r) by its
@@ -127,7 +138,7 @@ def _tanh_all(z, n, ib):
         z[k] = (e - 1.0) / (e + 1.0)
 
 
-@_njit
+@njit
 def _bounds(code, dx, dy, tsin, tcos, ld, wd, rad, f_hi, f_lo, centre_offset, exact):
     """``ZoneChecker.classify``'s bounds for one state: 0 outside at scale f_hi, 1 inside at f_lo (or at f_hi when
     ``exact``), 2 undecided."""
@@ -142,7 +153,7 @@ BLOCK = 256
 """Points per block of the batched risk network (``_risk_block``)."""
 
 
-@_njit
+@njit
 def _risk_block(hdx, hdy, dvx, dvy, n, ds, fp, w, b, dims, acts, ha, hb, ib, out):
     """``_risk`` for points 0..n-1 (n <= BLOCK) at once, the loops over points innermost (they vectorise):
     per point the same operations in the same order as ``_risk``."""
@@ -191,7 +202,7 @@ def _risk_block(hdx, hdy, dvx, dvy, n, ds, fp, w, b, dims, acts, ha, hb, ib, out
         out[p] = src[0, p]
 
 
-@_njit
+@njit
 def check_entries(q, f_e, j_e, e_sm, lo, hi, n_sm, key, key_stride, start, tau, along_m, cross_m, psi_tab, v_tab,
                   stride, ts_f, cross_f, along, sin0, cos0, course0, geo, tgt, shape_code, s_max, exact, use_risk,
                   gamma, ds, centre_offset, fp, w, b, dims, acts):
@@ -221,6 +232,7 @@ def check_entries(q, f_e, j_e, e_sm, lo, hi, n_sm, key, key_stride, start, tau, 
     p_sm = np.empty(cap, dtype=np.int64)
     p_j = np.empty(cap, dtype=np.int64)
     p_f = np.empty((6, cap))  # dx, dy (own minus target), the hook's dx, dy, dvx, dvy
+    e_comb = np.empty((q.shape[0], 2), dtype=np.int64)  # each entry's check samples b0 + l k, l_lo <= l <= l_hi
     for rnd in range(2):
         n_p = 0
         for e in range(q.shape[0]):
@@ -230,17 +242,21 @@ def check_entries(q, f_e, j_e, e_sm, lo, hi, n_sm, key, key_stride, start, tau, 
             qq = q[e]
             f = f_e[e]
             j = j_e[e]
-            off = qq * key_stride
             b0 = start[qq] + 1
-            s_lo = max(_search(key, off + lo[e], False), b0)
-            n_smp = max(_search(key, off + hi[e], True) - s_lo, 0)
-            s_hi = s_lo + n_smp
             k = stride[j]
-            l_lo = -((b0 - s_lo) // k)
-            l_hi = (s_hi - 1 - b0) // k
-            last = start[qq + 1] - 1
             m = 0
             if rnd == 0:
+                # the window's samples [s_lo, s_hi): move qq's are key[start[qq]:start[qq + 1]], and the window
+                # is within its duration
+                off = qq * key_stride
+                s_lo = max(_search(key, off + lo[e], False, start[qq], start[qq + 1]), b0)
+                n_smp = max(_search(key, off + hi[e], True, start[qq], start[qq + 1]) - s_lo, 0)
+                s_hi = s_lo + n_smp
+                l_lo = -((b0 - s_lo) // k)
+                l_hi = (s_hi - 1 - b0) // k
+                e_comb[e, 0] = l_lo
+                e_comb[e, 1] = l_hi
+                last = start[qq + 1] - 1
                 u = -((-l_lo) // ROUND0)
                 while u * ROUND0 <= l_hi:
                     order[m] = b0 + u * ROUND0 * k
@@ -249,8 +265,8 @@ def check_entries(q, f_e, j_e, e_sm, lo, hi, n_sm, key, key_stride, start, tau, 
                 if (last >= s_lo) and (last < s_hi) and ((last - b0) % k != 0):
                     order[m] = last
                     m += 1
-            else:
-                for ell in range(l_lo, l_hi + 1):
+            else:  # an entry of round 1 was in round 0 (its move was not penalised then either)
+                for ell in range(e_comb[e, 0], e_comb[e, 1] + 1):
                     if ell % ROUND0 != 0:
                         order[m] = b0 + ell * k
                         m += 1
@@ -341,7 +357,158 @@ def check_entries(q, f_e, j_e, e_sm, lo, hi, n_sm, key, key_stride, start, tau, 
     return bad, counts
 
 
-@_njit
+@njit
+def _slab(a, b, lo, hi, tmax):
+    """``checks._slab`` for one value: (enter, exit) of tau in [0, tmax] with lo <= a + b tau <= hi."""
+    if b == 0:
+        inside = (a >= lo) and (a <= hi)
+        enter = 0.0 if inside else math.inf
+        leave = tmax if inside else -math.inf
+    else:
+        t1 = (lo - a) / b
+        t2 = (hi - a) / b
+        enter = min(t1, t2)
+        leave = max(t1, t2)
+    return max(enter, 0.0), min(leave, tmax)
+
+
+@njit
+def near_states(km, t_s, cross, along, box, geo, reach):
+    """``checks._check_states``' first screen: (F, J) bool, state f's moves (reach box ``box[km[f]]``: along max,
+    cross min, cross max (m), longest duration (s)) can meet the box swept by target j's zone reach."""
+    n_f, n_j = km.shape[0], geo.shape[0]
+    near = np.zeros((n_f, n_j), dtype=np.bool_)
+    for f in range(n_f):
+        bx = box[km[f]]
+        ts = t_s[f]
+        t_end = ts + bx[3]
+        for j in range(n_j):
+            r = reach[j]
+            ta1 = geo[j, 0] + geo[j, 1] * ts
+            ta2 = geo[j, 0] + geo[j, 1] * t_end
+            tc1 = geo[j, 2] + geo[j, 3] * ts
+            tc2 = geo[j, 2] + geo[j, 3] * t_end
+            near[f, j] = ((max(ta1, ta2) + r > along) and (min(ta1, ta2) - r < along + bx[0])
+                          and (max(tc1, tc2) + r > cross[f] + bx[1]) and (min(tc1, tc2) - r < cross[f] + bx[2]))
+    return near
+
+
+@njit
+def stage_entries(n, near, km, i_s, t_s, cross, along, n_lat, n_stages, sub_box, sub_start, sub_moves, dk, span,
+                  chord, dev_m, duration, geo, reach):
+    """``checks._check_states``' screens and expansion after the first screen ``near`` (F, J), in its order.
+
+    The near (state, target) pairs are screened with the reach boxes of the state's move subgroups
+    (``layout.SUBS``); each surviving (state x subgroup) combination's moves that end on the lattice are its
+    state-moves (sm_f: state index into km, sm_q: move, sm_dest: destination node); each (state x subgroup,
+    target) pair gives a (move, target) entry per state-move, kept when the move's chord (grown by ``dev_m``)
+    crosses the target's bounding box, in the time window [lo, hi] (s after the move's start). Returns
+    (q, f_e, j_e, e_sm, lo, hi) of the entries, (sm_f, sm_q, sm_dest) and the number of (state x subgroup,
+    target) pairs.
+    """
+    n_f, n_j = near.shape
+    subs = 4
+    # (state x subgroup, target) pairs, ordered by state, target, subgroup
+    n_near = 0
+    for f in range(n_f):
+        for j in range(n_j):
+            n_near += near[f, j]
+    p_c = np.empty(n_near * subs, dtype=np.int64)
+    p_j = np.empty(n_near * subs, dtype=np.int64)
+    mark = np.zeros(n_f * subs, dtype=np.bool_)
+    n_p = 0
+    for f in range(n_f):
+        ts = t_s[f]
+        xc = cross[f]
+        for j in range(n_j):
+            if not near[f, j]:
+                continue
+            r = reach[j]
+            for s in range(subs):
+                sid = km[f] * subs + s
+                sb = sub_box[sid]
+                t_end = ts + sb[3]
+                ta1 = geo[j, 0] + geo[j, 1] * ts
+                ta2 = geo[j, 0] + geo[j, 1] * t_end
+                tc1 = geo[j, 2] + geo[j, 3] * ts
+                tc2 = geo[j, 2] + geo[j, 3] * t_end
+                if ((max(ta1, ta2) + r > along) and (min(ta1, ta2) - r < along + sb[0])
+                        and (max(tc1, tc2) + r > xc + sb[1]) and (min(tc1, tc2) - r < xc + sb[2])
+                        and (sub_start[sid + 1] > sub_start[sid])):
+                    p_c[n_p] = f * subs + s
+                    p_j[n_p] = j
+                    mark[f * subs + s] = True
+                    n_p += 1
+    # the state-moves of the marked combinations, in combination order
+    n_sm = 0
+    for c in range(n_f * subs):
+        if mark[c]:
+            sid = km[c // subs] * subs + c % subs
+            n_sm += sub_start[sid + 1] - sub_start[sid]
+    sm_f = np.empty(n_sm, dtype=np.int64)
+    sm_q = np.empty(n_sm, dtype=np.int64)
+    sm_dest = np.empty(n_sm, dtype=np.int64)
+    sm_start = np.zeros(n_f * subs + 1, dtype=np.int64)
+    n_sm = 0
+    for c in range(n_f * subs):
+        sm_start[c] = n_sm
+        if not mark[c]:
+            continue
+        f = c // subs
+        sid = km[f] * subs + c % subs
+        for k in range(sub_start[sid], sub_start[sid + 1]):
+            qq = sub_moves[k]
+            dest = i_s[f] + dk[qq]
+            if dest >= 0 and dest < n_lat and n + span[qq] <= n_stages:
+                sm_f[n_sm] = f
+                sm_q[n_sm] = qq
+                sm_dest[n_sm] = dest
+                n_sm += 1
+    sm_start[n_f * subs] = n_sm
+    # (move, target) entries whose chord window is not empty
+    n_e = 0
+    for p in range(n_p):
+        n_e += sm_start[p_c[p] + 1] - sm_start[p_c[p]]
+    q = np.empty(n_e, dtype=np.int64)
+    f_e = np.empty(n_e, dtype=np.int64)
+    j_e = np.empty(n_e, dtype=np.int64)
+    e_sm = np.empty(n_e, dtype=np.int64)
+    lo = np.empty(n_e)
+    hi = np.empty(n_e)
+    n_e = 0
+    for p in range(n_p):
+        f = p_c[p] // subs
+        j = p_j[p]
+        ts = t_s[f]
+        va, vc = geo[j, 1], geo[j, 3]
+        da = along - (geo[j, 0] + va * ts)
+        dc = cross[f] - (geo[j, 2] + vc * ts)
+        ea0, ea1, ec0, ec1 = geo[j, 4], geo[j, 5], geo[j, 6], geo[j, 7]
+        p1 = da * ea0 + dc * ea1
+        p2 = da * ec0 + dc * ec1
+        for k in range(sm_start[p_c[p]], sm_start[p_c[p] + 1]):
+            qq = sm_q[k]
+            wa = chord[qq, 0] - va
+            wc = chord[qq, 1] - vc
+            dev = dev_m[qq]
+            dur = duration[qq]
+            lo1, hi1 = _slab(p1, wa * ea0 + wc * ea1, geo[j, 8] - dev, geo[j, 9] + dev, dur)
+            if lo1 > hi1:  # then max(lo1, lo2) > min(hi1, hi2) too
+                continue
+            lo2, hi2 = _slab(p2, wa * ec0 + wc * ec1, geo[j, 10] - dev, geo[j, 11] + dev, dur)
+            e_lo, e_hi = max(lo1, lo2), min(hi1, hi2)
+            if e_lo <= e_hi:
+                q[n_e] = qq
+                f_e[n_e] = f
+                j_e[n_e] = j
+                e_sm[n_e] = k
+                lo[n_e] = e_lo
+                hi[n_e] = e_hi
+                n_e += 1
+    return q[:n_e], f_e[:n_e], j_e[:n_e], e_sm[:n_e], lo[:n_e], hi[:n_e], sm_f[:n_sm], sm_q[:n_sm], sm_dest[:n_sm], n_p
+
+
+@njit
 def pair_margins(level, j, t, x, y, psi, v, tgt, shape_code, s_max, use_risk, gamma, ds, centre_offset, fp, w, b,
                  dims, acts):
     """Margins (n,) of (state, target) pairs as the kernel computes them: level 0 at scale f s_max, 1 at f,
@@ -382,6 +549,64 @@ def pair_margins(level, j, t, x, y, psi, v, tgt, shape_code, s_max, use_risk, ga
         out[n] = _margin(shape_code[jj], dx, dy, tgt[jj, 6], tgt[jj, 7], tgt[jj, 8], tgt[jj, 9], tgt[jj, 10], s,
                          centre_offset)
     return out
+
+
+@njit
+def inside_pairs(j, t, x, y, psi, v, tgt, shape_code, s_max, exact, use_risk, gamma, ds, centre_offset, fp, w, b,
+                 dims, acts):
+    """``ZoneChecker.inside_pairs`` compiled: (n,) bool, target j[k] (int64) at own-ship state k (t s, x, y m,
+    psi rad, v m/s; arrays (n,)) inside her enlarged zone at the risk scale, and the (bound, risk) evaluation
+    counts. The same screen and bounds as ``ZoneChecker.classify`` (beyond the reach, outside at f s_max,
+    inside at f), then the risk network, in blocks, at the states the bounds leave undecided (as
+    ``check_entries``)."""
+    n_pts = t.shape[0]
+    out = np.zeros(n_pts, dtype=np.bool_)
+    counts = np.zeros(2, dtype=np.int64)
+    und = np.empty(n_pts, dtype=np.int64)
+    n_und = 0
+    for k in range(n_pts):
+        jj = j[k]
+        dx = x[k] - (tgt[jj, 0] + tgt[jj, 2] * t[k])
+        dy = y[k] - (tgt[jj, 1] + tgt[jj, 3] * t[k])
+        if not (dx * dx + dy * dy < tgt[jj, 5]):
+            continue
+        counts[0] += 1
+        zone = _bounds(shape_code[jj], dx, dy, tgt[jj, 6], tgt[jj, 7], tgt[jj, 8], tgt[jj, 9], tgt[jj, 10],
+                       tgt[jj, 4] * s_max, tgt[jj, 4], centre_offset, exact)
+        if zone != 0 and not exact:
+            counts[0] += 1
+        if zone == 1:
+            out[k] = True
+        elif zone == 2:
+            und[n_und] = k
+            n_und += 1
+    counts[1] = n_und
+    hmax = max(w.shape[1], 3)
+    ha = np.zeros((hmax, BLOCK))
+    hb = np.zeros((hmax, BLOCK))
+    ib = np.zeros(BLOCK, dtype=np.int64)
+    rk = np.zeros(BLOCK)
+    hf = np.empty((4, BLOCK))
+    for s0 in range(0, n_und, BLOCK):
+        nb = min(BLOCK, n_und - s0)
+        for p in range(nb):
+            k = und[s0 + p]
+            jj = j[k]
+            hf[0, p] = tgt[jj, 0] + tgt[jj, 2] * t[k] - x[k]
+            hf[1, p] = tgt[jj, 1] + tgt[jj, 3] * t[k] - y[k]
+            hf[2, p] = tgt[jj, 2] - v[k] * math.sin(psi[k])
+            hf[3, p] = tgt[jj, 3] - v[k] * math.cos(psi[k])
+        if use_risk:
+            _risk_block(hf[0], hf[1], hf[2], hf[3], nb, ds, fp, w, b, dims, acts, ha, hb, ib, rk)
+        for p in range(nb):
+            k = und[s0 + p]
+            jj = j[k]
+            sc = (1.0 + gamma * rk[p]) if use_risk else 1.0
+            dx = x[k] - (tgt[jj, 0] + tgt[jj, 2] * t[k])
+            dy = y[k] - (tgt[jj, 1] + tgt[jj, 3] * t[k])
+            out[k] = _margin(shape_code[jj], dx, dy, tgt[jj, 6], tgt[jj, 7], tgt[jj, 8], tgt[jj, 9], tgt[jj, 10],
+                             sc * tgt[jj, 4], centre_offset) < 0.0
+    return out, counts
 
 
 class KernelData:
@@ -438,6 +663,13 @@ class KernelData:
             dims[i] = wt.shape
         acts = np.array([ACT_CODES[a] for _, _, a in folded], dtype=np.int64)
         return cls(checker, True, scale.gamma, fp, w, b, dims, acts)
+
+    def inside_pairs(self, j, t, x, y, psi, v) -> tuple[np.ndarray, np.ndarray]:
+        """``inside_pairs`` above on this checker's data (float arrays (n,), target indices j)."""
+        f = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (t, x, y, psi, v)]
+        return inside_pairs(np.ascontiguousarray(j, dtype=np.int64).reshape(-1), *f, self.tgt, self.shape_code,
+                            self.s_max, self.exact, self.use_risk, self.gamma, self.ds, self.centre_offset, self.fp,
+                            self.w, self.b, self.dims, self.acts)
 
     def pair_margins(self, level, j, t, x, y, psi, v):
         """``pair_margins`` above on this checker's data (float arrays (n,), target indices j)."""

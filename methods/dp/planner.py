@@ -15,6 +15,7 @@ from workbench.registry import register
 from .checks import CheckCache
 from .grid import build_grid
 from .kernel import KernelData
+from .kernel import available as kernel_available
 from .layout import edge_id, layout
 from .moves import SPEED, move_table
 from .recursion import final_state, forward, furthest_reachable, traceback
@@ -99,6 +100,11 @@ class DynamicProgramming:
         if self.sample_dt_s > 10.0:
             raise ValueError("sample_dt_s must be <= 10 s (the plan contract)")
 
+    @property
+    def compiled(self) -> bool:
+        """Whether the recursion's stage steps run compiled (numba: ``recursion.pull_stage``)."""
+        return self.kernel == "numba" and kernel_available()
+
     # ------------------------------------------------------------------ pieces, for tests and benchmarks
     def speed_fractions(self) -> tuple[float, ...]:
         """Speed levels as fractions of V0 (level 0 = 1.0)."""
@@ -117,9 +123,10 @@ class DynamicProgramming:
                            units.deg_to_rad(self.max_turn_deg), self.max_span, float(self.sample_dt_s))
         return grid, table, layout(table, grid.n_lateral, grid.n_headings, grid.n_speeds)
 
-    def checker(self, problem) -> ZoneChecker:
-        """The zone checker of the recursion (zones enlarged by ``clearance_m``)."""
-        checker = ZoneChecker(problem, self.clearance_m)
+    def checker(self, problem, clearance_m: float | None = None) -> ZoneChecker:
+        """The zone checker of the recursion (zones enlarged by ``clearance_m``, default the option's), with the
+        compiled kernel's data when it applies."""
+        checker = ZoneChecker(problem, self.clearance_m if clearance_m is None else clearance_m)
         checker.kernel = KernelData.make(checker) if self.kernel == "numba" else None
         return checker
 
@@ -127,7 +134,8 @@ class DynamicProgramming:
     def forward_pass(self, grid, table, lay, checker, penalty, forbidden, bound, speed0_ms, cache):
         """One Bellman recursion over the grid (``recursion.forward``); benchmarks/dp_loop_baseline.py
         replaces it with its plain-Python loop and keeps the rest of the search."""
-        return forward(grid, table, lay, checker, penalty, forbidden, bound=bound, speed0_ms=speed0_ms, cache=cache)
+        return forward(grid, table, lay, checker, penalty, forbidden, bound=bound, speed0_ms=speed0_ms, cache=cache,
+                       compiled=self.compiled)
 
     def search(self, problem, grid, table, lay, checker, forbidden, totals, cache=None) -> tuple:
         """Branch and bound: recursions with growing bounds on J, then one without a bound.
@@ -158,7 +166,7 @@ class DynamicProgramming:
         grid, table, lay = self.lattice(problem)
         built = move_table.cache_info().misses > tables_before
         checker = self.checker(problem)
-        fine = ZoneChecker(problem, 0.5 * self.clearance_m)
+        fine = self.checker(problem, 0.5 * self.clearance_m)  # the final re-check's
         setup_s = time.perf_counter() - start
         forbidden: dict[int, list[np.ndarray]] = {}
         totals = {"move_target_checks": 0, "margin_evaluations": 0, "state_target_pairs": 0}

@@ -18,7 +18,10 @@ earliest one meets, so it is the paper's recursion rather than a search over arr
 Layout (``layout``). For every stage the candidates form one array (G, I, Qmax): gathered source
 costs plus move times (plus the penalties found for this stage), reduced by ``argmin`` over the
 slot axis. Only the nodes the previous stages' live states can reach sideways, and (with a bound)
-that a path within the bound can reach at all, are computed; the others stay +inf.
+that a path within the bound can reach at all, are computed; the others stay +inf. ``pull_stage``
+(numba, the planner's default) does a stage's pull, pruning and live window in one call, without
+gathering the slots whose source group has no finite state; ``_pull`` is its numpy reference
+(the same costs, times and slots, tested).
 
 Checks. When stage n is final (after its pull and pruning), the moves leaving its reachable
 states are checked against every target (``checks``); the moves found to enter a zone are
@@ -42,6 +45,7 @@ import numpy as np
 
 from .checks import CheckCache, TargetGeometry, check_from_stage
 from .grid import Grid
+from .kernel import njit
 from .layout import Layout
 from .moves import MoveTable
 
@@ -62,14 +66,15 @@ class Forward:
 def _bounds(grid: Grid, speed0_ms: float) -> tuple[np.ndarray, np.ndarray]:
     """(N + 1, I) ``cost_to_go_bound`` of every stage, and the least J through each node (straight from the
     start at V0, then that bound), for one forward pass."""
-    lb = np.array([cost_to_go_bound(grid, speed0_ms, n) for n in range(grid.n_stages + 1)])
+    lb = cost_to_go_bound(grid, speed0_ms, np.arange(grid.n_stages + 1)[:, None])
     c = grid.cross_m(np.arange(grid.n_lateral))
     least = np.hypot(np.arange(grid.n_stages + 1)[:, None] * grid.dx_m, c) / speed0_ms + lb
     return lb, least
 
 
-def cost_to_go_bound(grid: Grid, speed0_ms: float, n: int) -> np.ndarray:
-    """Lower bound (s) of the cost still to come from each node of stage n: (I,).
+def cost_to_go_bound(grid: Grid, speed0_ms: float, n) -> np.ndarray:
+    """Lower bound (s) of the cost still to come from each node of stage n: (I,) (n an int), or (..., I) (n an
+    integer array (..., 1)).
 
     From (along a, cross c), with R = horizon - a left, any path to the final line has length at
     least the distance to its end point f and ends with deviation |f_c|, at speeds <= V0 and
@@ -85,14 +90,15 @@ def cost_to_go_bound(grid: Grid, speed0_ms: float, n: int) -> np.ndarray:
 
 def forward(grid: Grid, table: MoveTable, lay: Layout, checker, penalty: float,
             forbidden: dict[int, list[np.ndarray]] | None = None, bound: float = math.inf,
-            speed0_ms: float | None = None, cache: CheckCache | None = None) -> Forward:
+            speed0_ms: float | None = None, cache: CheckCache | None = None, compiled: bool = False) -> Forward:
     """Run the recursion. ``penalty`` (s) is added to moves that enter a zone (``math.inf``: strict).
 
     ``forbidden`` maps a stage to arrays of edge ids (``edge_id``) penalised whatever the checks
     say (the planner's repairs). ``bound`` (s): states whose cost plus ``cost_to_go_bound`` exceed
     it are dropped (branch and bound): every path with J <= bound keeps all its states, so if the
     result has a final state with J <= bound it is the optimum. ``cache`` carries check results
-    between the passes of one solve.
+    between the passes of one solve. ``compiled``: each stage's pull, pruning and live window by
+    ``pull_stage`` (numba) instead of ``_pull`` and numpy (the reference; the same results).
     """
     n_st, s_cells, span_max = grid.n_stages, grid.states_per_stage + 1, lay.span_max
     g_n, n_lat, q_max = lay.n_groups, grid.n_lateral, lay.q_max
@@ -111,21 +117,36 @@ def forward(grid: Grid, table: MoveTable, lay: Layout, checker, penalty: float,
     geo = TargetGeometry(grid, checker, table.sample_dt_s) if checker.n_targets else None
     # lateral window of the finite states of each stage: a stage's candidates are computed only for
     # the destination nodes its sources can reach (dk_lo..dk_hi nodes sideways)
-    lo_i = np.full(n_st + 1, n_lat)
-    hi_i = np.full(n_st + 1, -1)
-    lo_i[0] = hi_i[0] = grid.centre
+    lo_i = [grid.centre] + [n_lat] * n_st
+    hi_i = [grid.centre] + [-1] * n_st
     dk_lo, dk_hi = int(table.dk.min()), int(table.dk.max())
     if math.isfinite(bound):
         lb_all, least = _bounds(grid, speed0_ms)
+        # nodes no path within the bound can reach (from the start at V0, and on to the final line): outside
+        # ok_lo..ok_hi - 1 of each stage
+        ok = least <= bound
+        ok_lo = np.where(ok.any(axis=1), ok.argmax(axis=1), 0).tolist()
+        ok_hi = np.where(ok.any(axis=1), n_lat - ok[:, ::-1].argmax(axis=1), 0).tolist()
+    elif compiled:
+        lb_all = np.zeros((n_st + 1, n_lat))  # no pruning: cost + 0 > inf never holds
+    if compiled:
+        cost_flat, time_flat = cost.reshape(-1), time.reshape(-1)
+        pen_mask = np.zeros(g_n * n_lat * q_max, dtype=bool)  # scratch of ``pull_stage``
+        no_ids = np.zeros(0, dtype=np.int64)
     for n in range(n_st + 1):
         if n > 0:
             srcs = slice(max(0, n - span_max), n)
-            a = max(0, int(lo_i[srcs].min()) + dk_lo)
-            b = min(n_lat, int(hi_i[srcs].max()) + dk_hi + 1)
-            if math.isfinite(bound):  # nodes no path within the bound can reach: from the start at V0 ...
-                ok = np.flatnonzero(least[n] <= bound)  # ... and on to the final line
-                a, b = (max(a, int(ok[0])), min(b, int(ok[-1]) + 1)) if ok.size else (0, 0)
-            if a < b:
+            a = max(0, min(lo_i[srcs]) + dk_lo)
+            b = min(n_lat, max(hi_i[srcs]) + dk_hi + 1)
+            if math.isfinite(bound):
+                a, b = (max(a, ok_lo[n]), min(b, ok_hi[n])) if ok_hi[n] else (0, 0)
+            if a < b and compiled:
+                penalised = pending.pop(n, None)
+                ids = np.concatenate(penalised) if penalised else no_ids
+                lo_i[n], hi_i[n] = pull_stage(n, a, b, cost_flat, time_flat, pred[n], lay.rel, lay.dur, lay.slot_src,
+                                              lay.slot_span, g_alive, span_max, s_cells, ids, penalty, pen_mask,
+                                              lb_all[n], bound)
+            elif a < b:
                 _pull(n, a, b, lay, cost, time, pred, pending.pop(n, None), penalty, s_cells, span_max, g_alive)
                 row = cost[span_max + n, :-1].reshape(g_n, n_lat)
                 if math.isfinite(bound):
@@ -134,7 +155,7 @@ def forward(grid: Grid, table: MoveTable, lay: Layout, checker, penalty: float,
                 g_alive[span_max + n] = fin_row.any(axis=1)
                 alive = np.flatnonzero(fin_row.any(axis=0))
                 if alive.size:
-                    lo_i[n], hi_i[n] = alive[0], alive[-1]
+                    lo_i[n], hi_i[n] = int(alive[0]), int(alive[-1])
         if n < n_st and geo is not None and hi_i[n] >= 0:
             check_from_stage(n, grid, table, lay, checker, geo, cost[span_max + n, :-1],
                              time[span_max + n, :-1], pending, counters, cache)
@@ -180,6 +201,62 @@ def _pull(n, a, b, lay, cost, time, pred, penalised, penalty, s_cells, span_max,
         cost[row, :-1].reshape(g_n, n_lat)[gs, a:b] = c
         time[row, :-1].reshape(g_n, n_lat)[gs, a:b] = t
         pred[n][gs, a:b] = arg
+
+
+@njit
+def pull_stage(n, a, b, cost, time, pred_n, rel, dur, slot_src, slot_span, g_alive, span_max, s_cells, ids, penalty,
+               pen, lb, bound):
+    """``_pull`` followed by ``forward``'s pruning and live window, for stage n's nodes a..b-1, in place.
+
+    cost, time: the flat (rows x s_cells) arrays of ``forward`` (s); pred_n (G, I): stage n's chosen slots;
+    rel (G, I, Qmax), dur (G, 1, Qmax), slot_src, slot_span (G, Qmax): the layout's; g_alive (rows, G) bool;
+    ids (int64): edge ids penalised at this stage (+``penalty`` s, once each); pen (G I Qmax) bool scratch,
+    all False on entry and on return; lb (I,) cost-to-go bound (s): states with cost + lb > ``bound`` are
+    dropped. A slot whose source (stage, group) has no finite state gives +inf, as in ``_pull``, and is
+    not gathered; ties keep the first slot (``argmin``'s). Returns the first and last node with a finite
+    state (n_lat and -1 if none) and sets the stage's row of ``g_alive``.
+    """
+    g_n, n_lat, q_max = rel.shape
+    base = n * s_cells
+    row = (span_max + n) * s_cells
+    for k in range(ids.shape[0]):
+        pen[ids[k]] = True
+    live = np.zeros(q_max, dtype=np.bool_)
+    lo, hi = n_lat, -1
+    for g in range(g_n):
+        any_live = False
+        for j in range(q_max):
+            live[j] = g_alive[span_max + n - slot_span[g, j], slot_src[g, j]]
+            any_live = any_live or live[j]
+        if not any_live:
+            continue
+        alive = False
+        for i in range(a, b):
+            best = math.inf
+            arg = 0
+            for j in range(q_max):
+                if not live[j]:
+                    continue
+                c = cost[base + rel[g, i, j]] + dur[g, 0, j]
+                if pen[(g * n_lat + i) * q_max + j]:
+                    c += penalty
+                if c < best:
+                    best = c
+                    arg = j
+            cell = row + g * n_lat + i
+            time[cell] = time[base + rel[g, i, arg]] + dur[g, 0, arg]
+            pred_n[g, i] = arg
+            if best + lb[i] > bound:
+                best = math.inf
+            cost[cell] = best
+            if best < math.inf:
+                alive = True
+                lo = min(lo, i)
+                hi = max(hi, i)
+        g_alive[span_max + n, g] = alive
+    for k in range(ids.shape[0]):
+        pen[ids[k]] = False
+    return lo, hi
 
 
 def final_state(fw: Forward, grid: Grid, speed0_ms: float, stage: int | None = None) -> tuple[int, int, float]:

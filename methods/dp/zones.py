@@ -158,7 +158,8 @@ class ZoneChecker:
         self.evaluations = {"bound": 0, "risk": 0}
         """States evaluated with the constant-scale bounds and with the problem's own scale hook."""
         self.kernel = None
-        """``kernel.KernelData`` when the DP checks its moves with the compiled kernel (set by the planner)."""
+        """``kernel.KernelData`` when the DP checks its moves (and ``inside_pairs`` its points) with the compiled
+        kernel (set by the planner)."""
 
     def copies(self, j: int) -> tuple:
         """Target j's one-target problems (scale 1 + eps, max_scale (1 + eps), risk (1 + eps)), made on first use."""
@@ -239,9 +240,15 @@ class ZoneChecker:
         return self.problem.pair_margins(j, t, x, y, psi, v, factor=self.factor[j]) < 0.0
 
     def inside_pairs(self, j, t, x, y, psi, v) -> np.ndarray:
-        """Boolean (n,): ``inside`` for (state, target) pairs, target ``j[k]`` at state k (arrays (n,))."""
+        """Boolean (n,): ``inside`` for (state, target) pairs, target ``j[k]`` at state k (arrays (n,)); with
+        ``kernel`` set, ``kernel.inside_pairs`` (the same bounds and decisions, margins to 1e-12)."""
         t, x, y, psi, v = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (t, x, y, psi, v))
         j = np.broadcast_to(np.asarray(j, dtype=np.intp), t.shape)
+        if self.kernel is not None:
+            out, counts = self.kernel.inside_pairs(j, t, x, y, psi, v)
+            self.evaluations["bound"] += int(counts[0])
+            self.evaluations["risk"] += int(counts[1])
+            return out
         code = self.classify(j, t, x, y, psi, v)
         out = code == INSIDE
         idx = np.flatnonzero(code == UNDECIDED)
