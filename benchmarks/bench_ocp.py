@@ -1,6 +1,7 @@
 """Speed of the CasADi methods: collocation and shooting, cold and DP-initialised, against python-control.
 
-One run (about 6 minutes on 2 cores, most of it shooting's cold starts and python-control; ``--quick`` 4):
+One run (about 1 minute on 2 cores, a third of it python-control; it took 6 while shooting's cold starts
+needed hundreds of iterations):
 
 1. Table 1 (scenarios/table1.toml) and the 34-target scenario (scenarios/many34_ds03.toml), ellipse
    shape: ``collocation`` and ``shooting`` (default options: N = 100, rpm free) from the straight

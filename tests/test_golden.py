@@ -87,7 +87,7 @@ TOLERANCES = {
 }
 TOLERANCES["collocation"] = TOLERANCES["shooting"] = {
     **_EXACT,
-    "t_opt_s": {"abs": 0.5, "why": "IPOPT stops at tol 1e-6 of a scaled NLP; another BLAS, compiler or "
+    "t_opt_s": {"abs": 0.5, "why": "IPOPT stops at tol 1e-7 of a scaled NLP; another BLAS, compiler or "
                                    "CasADi build takes other iterates and stops elsewhere within that tolerance. "
                                    "Measured: collocation and shooting, two discretisations of the same problem, "
                                    "agree within 0.1-0.3 s; the DP's grid optimum is 2-7 s above theirs. 0.5 s "

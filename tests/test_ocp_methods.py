@@ -26,6 +26,7 @@ import pytest
 from scipy.optimize import brentq
 
 from conftest import ROOT
+from methods.ocp import transcription
 from methods.ocp.guess import plan_sides
 from methods.ocp.planner import Collocation, Shooting
 from methods.ocp.status import IPOPT_STATUS, plan_status
@@ -84,7 +85,9 @@ def test_no_targets_gives_the_straight_line(name, make_problem):
     free = solve_and_verify(problem, get_method(name, init="straight"))
     assert free.status is PlanStatus.OPTIMAL and free.verification["ok"]
     assert free.t_opt_s == pytest.approx(_full_rpm_time(problem), abs=0.05)
-    assert free.rpm.min() == pytest.approx(problem.bounds.rpm_max, rel=1e-6)
+    # an interior-point solve ends inside its bounds by up to its complementarity tolerance: at tol 1e-7 the
+    # rpm stays up to 0.001 rpm (1e-5 relative) under its limit, which costs at most 5 ms of arrival time
+    assert free.rpm.min() == pytest.approx(problem.bounds.rpm_max, rel=1e-5)
     assert free.deviation_m < 0.01
 
 
@@ -155,6 +158,30 @@ def test_dp_start_needs_fewer_iterations_than_the_cold_start():
     assert cold.status is PlanStatus.OPTIMAL and warm.status is PlanStatus.OPTIMAL
     assert warm.iterations < cold.iterations  # measured 27 against 164
     assert warm.J_s == pytest.approx(cold.J_s, abs=0.05)
+
+
+@pytest.fixture
+def fresh_solvers():
+    """No cached solver before or after the test (it changes how solvers are built)."""
+    transcription.clear_cache()
+    yield
+    transcription.clear_cache()
+
+
+def test_a_failed_first_solve_is_retried_from_the_guess_with_the_fallback_settings(make_problem, monkeypatch,
+                                                                                   fresh_solvers):
+    # the first solve stops at its 3-iteration limit; the fallback solver (given room here: its own
+    # iteration limit) starts again from the same guess, and the plan shows both rounds
+    monkeypatch.setitem(transcription.SOLVER_VARIANTS, "fallback", {**transcription.FALLBACK, "max_iter": 200})
+    problem = make_problem(targets=())
+    plan = solve_and_verify(problem, get_method("collocation", init="straight", n_intervals=20, jit="off",
+                                                max_iter=3))
+    first, second = plan.stats["rounds"]
+    assert first["return_status"] == "Maximum_Iterations_Exceeded" and not first["fallback"]
+    assert second["fallback"] and not second["warm"] and second["return_status"] == "Solve_Succeeded"
+    assert plan.stats["fallbacks"] == 1 and plan.iterations == 3 + second["iterations"]
+    assert plan.status is PlanStatus.OPTIMAL and plan.verification["ok"]
+    assert plan.t_opt_s == pytest.approx(_full_rpm_time(problem), abs=0.05)
 
 
 def test_final_course_option_ends_on_the_initial_course():

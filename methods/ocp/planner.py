@@ -5,7 +5,8 @@ Solve loop (both methods):
 1. get the built transcription for the structure (cached: grid, target count, slots, options);
 2. the initial guess: ``init="straight"`` (cold) or ``init="dp"`` (the DP plan; falls back to the
    straight guess, and says so, if the DP gives no trajectory);
-3. fill the zone slots from the guess (``slots``) and solve with IPOPT;
+3. fill the zone slots from the guess (``slots``) and solve with IPOPT; if that solve fails, solve again
+   from the same guess with the fallback settings (``transcription.FALLBACK``, ``fallbacks`` in stats);
 4. refill the slots if the solution came near a target that had none, and re-solve warm from the
    solution and its multipliers (``Transcription.solve(..., warm=True)``);
 5. simulate the model with the optimal piecewise-constant controls on a grid of at most
@@ -93,9 +94,11 @@ class _OcpMethod:
     """A target gets a slot at a point if the guess passes within this distance (m) of its containing circle."""
     max_iter: int = 500
     """IPOPT's iteration limit per solve."""
-    tol: float = 1e-6
-    """IPOPT's convergence tolerance on the scaled NLP (objective in ks, states scaled to order 1); 1e-8 changes
-    J by less than 1 ms on the bundled scenarios and costs 5-10 more iterations."""
+    tol: float = 1e-7
+    """IPOPT's convergence tolerance on the scaled NLP (objective in ks, states scaled to order 1). With the
+    multipliers' full steps (transcription.IPOPT_DEFAULTS) 1e-6 stopped 0.03-0.06 s above the analytic optimum
+    of the no-target problem (rpm 0.008 rpm short of its bound: a scaled complementarity below 1e-6); 1e-7
+    stops within 5 ms of it, 1e-8 within 0.4 ms for 3-4 more iterations on Table 1."""
     max_rounds: int = 4
     """Most IPOPT solves per plan: the first, slot refills and verifier-driven back-off repairs."""
     repair_margin_m: float = 2.0
@@ -174,15 +177,18 @@ class _OcpMethod:
         rounds: list[dict[str, Any]] = []
         res = plan = plan_res = None
         lam = None
-        repairs = refills = 0
+        repairs = refills = fallbacks = 0
         internal_safe = None
         violated_ids: list[int] = []
         while True:
             P = self._parameters(tr, p, q, assign)
             res = tr.solve(w, P, b, *(lam or (None, None)), warm=lam is not None)
-            rounds.append({"return_status": res.return_status, "iterations": res.iterations,
-                           "ipopt_time_s": res.wall_time_s, "warm": lam is not None,
-                           "slots_used": assign.n_used if assign else 0})
+            rounds.append(_round(res, lam is not None, False, assign))
+            if lam is None and not _converged(res) and len(rounds) < self.max_rounds:
+                # the first solve from the guess failed: again from the same guess with the fallback settings
+                res = tr.solve(w, P, b, fallback=True)
+                rounds.append(_round(res, False, True, assign))
+                fallbacks += 1
             if not res.finite:
                 break
             w, lam = res.w, (res.lam_g, res.lam_x)
@@ -208,7 +214,7 @@ class _OcpMethod:
             assign = self._assign(tr, w, p, q, keep=assign.slotted, extra=extra)
         ipopt_time = float(sum(r["ipopt_time_s"] for r in rounds))
         iterations = int(sum(r["iterations"] for r in rounds))
-        stats.update(rounds=rounds, refills=refills, repairs=repairs, backoff_m=backoff.tolist(),
+        stats.update(rounds=rounds, refills=refills, repairs=repairs, fallbacks=fallbacks, backoff_m=backoff.tolist(),
                      repair_backoff_max_m={str(tg.id): float(extra[:, j].max()) for j, tg in enumerate(problem.targets)
                                            if extra.size and extra[:, j].max() > 0},
                      ipopt_return_status=res.return_status, ipopt_iterations=iterations, ipopt_time_s=ipopt_time)
@@ -318,6 +324,17 @@ class _OcpMethod:
         )
         return trajectory_plan(problem, self.name, states, controls, status, solve_time, build_time_s=build_time,
                                iterations=iterations, message=message, stats=stats)
+
+
+def _converged(res) -> bool:
+    """Whether an NLP solve ended with a finite iterate that IPOPT calls optimal or acceptable."""
+    return res.finite and plan_status(res.return_status) in (PlanStatus.OPTIMAL, PlanStatus.FEASIBLE)
+
+
+def _round(res, warm: bool, fallback: bool, assign) -> dict[str, Any]:
+    """The stats record of one IPOPT solve of the solve loop."""
+    return {"return_status": res.return_status, "iterations": res.iterations, "ipopt_time_s": res.wall_time_s,
+            "warm": warm, "fallback": fallback, "slots_used": assign.n_used if assign else 0}
 
 
 def resimulate(problem, U: np.ndarray, h: np.ndarray, sample_dt_s: float):

@@ -54,12 +54,18 @@ IPOPT_DEFAULTS: dict[str, Any] = {
     "linear_solver": "mumps",
     "mumps_permuting_scaling": 0,
     "mumps_scaling": 0,
+    "alpha_for_y": "full",
 }
 """IPOPT settings of every solve: silent, MUMPS, adaptive barrier update (mu_strategy=adaptive cut a
 100-interval cold solve of Table 1 from about 900 to about 40 iterations in the issue's measurement).
 MUMPS's own scaling is switched off: with it (IPOPT's defaults 7 and 77) the factorisation of the ship's
 KKT systems took 5-20 s per iteration at N = 100 (MUMPS kept asking for more workspace) against
-about 0.02 s without; IPOPT's gradient-based NLP scaling stays on."""
+about 0.02 s without; IPOPT's gradient-based NLP scaling stays on. ``alpha_for_y=full``: the multipliers
+of the equality constraints (the collocation and continuity equations: the costates) take full Newton
+steps instead of the primal step, which the fraction-to-the-boundary rule cuts to about 0.6 near the
+end of a solve while they lag behind. With the tolerance tightened from 1e-6 to 1e-7 (see the planner's
+``tol``) that took Table 1 from DP from 26 to 20 iterations and the 32 bundled scenario/shape cases from
+1,166 to 952 in all (most 94 -> 67), J the same within 0.01 s, every plan verified safe (docs/ocp.md)."""
 
 
 @dataclass(frozen=True)
@@ -319,21 +325,23 @@ class Transcription:
         return out
 
     # ------------------------------------------------------------------ solving
-    def warm_solver(self) -> ca.Function:
-        """The IPOPT solver for warm starts (built on first use from the same NLP): it starts from the given
-        primal-dual point with a small barrier parameter instead of pushing the iterate into the interior."""
-        if self.info.get("warm_solver") is None:
+    def variant_solver(self, kind: str) -> ca.Function:
+        """The IPOPT solver of this NLP with the settings of ``SOLVER_VARIANTS[kind]`` ("warm": from a previous
+        primal-dual point with a small barrier parameter; "fallback": IPOPT's own conservative step for the
+        equality multipliers), built on first use from the same NLP."""
+        if self.info.get(f"{kind}_solver") is None:
             start = time.perf_counter()
             opts = dict(self.solver_options)
-            opts.update(WARM_START)
-            self.info["warm_solver"] = make_solver(self.nlp, opts)
-            self.info["warm_build_time_s"] = time.perf_counter() - start
-        return self.info["warm_solver"]
+            opts.update(SOLVER_VARIANTS[kind])
+            self.info[f"{kind}_solver"] = make_solver(self.nlp, opts)
+            self.info[f"{kind}_build_time_s"] = time.perf_counter() - start
+        return self.info[f"{kind}_solver"]
 
     def solve(self, w0: np.ndarray, P: np.ndarray, b: Bounds, lam_g0: np.ndarray | None = None,
-              lam_x0: np.ndarray | None = None, warm: bool = False) -> NlpResult:
+              lam_x0: np.ndarray | None = None, warm: bool = False, fallback: bool = False) -> NlpResult:
         """Run IPOPT from the scaled guess ``w0`` with the parameter vector ``P`` and ``Bounds`` b
-        (``warm``: with the warm-start solver and the multipliers lam_g0, lam_x0)."""
+        (``warm``: with the warm-start solver and the multipliers lam_g0, lam_x0; ``fallback``: with the
+        fallback solver)."""
         lbx, ubx = self.lbx_ubx(b)
         w0 = np.clip(np.asarray(w0, float), lbx, ubx)
         args = dict(x0=w0, p=np.asarray(P, float), lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
@@ -341,7 +349,7 @@ class Transcription:
             args["lam_g0"] = lam_g0
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
-        solver = self.warm_solver() if warm else self.solver
+        solver = self.variant_solver("warm") if warm else self.variant_solver("fallback") if fallback else self.solver
         start = time.perf_counter()
         error = ""
         try:
@@ -527,6 +535,15 @@ WARM_START: dict[str, Any] = {
     "mu_init": 1e-4,
 }
 """IPOPT settings of a re-solve from a previous primal-dual solution (slot refills, repairs)."""
+
+FALLBACK: dict[str, Any] = {"alpha_for_y": "primal"}
+"""IPOPT settings of the second try after a first solve from the guess failed: the equality multipliers take
+the primal step (IPOPT's default). The full steps of IPOPT_DEFAULTS save about 20 % of the iterations on the
+bundled scenarios but can throw a coarse, badly scaled NLP off (measured: shooting at 20 intervals on
+head_on with the ellipse ended in Restoration_Failed after NaN trial points; with the primal step it
+solves in 30 iterations)."""
+
+SOLVER_VARIANTS: dict[str, dict[str, Any]] = {"warm": WARM_START, "fallback": FALLBACK}
 
 
 def make_solver(nlp: dict, options: dict[str, Any]) -> ca.Function:
