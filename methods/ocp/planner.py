@@ -14,7 +14,7 @@ Solve loop (both methods):
    it in ``stats``), and check it with the verifier; if a zone is entered between the NLP's points,
    raise that target's back-off at the points within one interval of the entry, by the certified depth
    plus ``repair_margin_m``, and re-solve warm from the solution and its multipliers (at most
-   ``max_rounds`` solves in all, refills included);
+   ``max_rounds`` solves in all, the fallback and refills included);
 6. the status from IPOPT's return status (``status``), downgraded to INFEASIBLE if the verifier still
    finds a zone entered; costates and the Hamiltonian from the multipliers (``certificate``).
 """
@@ -100,7 +100,7 @@ class _OcpMethod:
     of the no-target problem (rpm 0.008 rpm short of its bound: a scaled complementarity below 1e-6); 1e-7
     stops within 5 ms of it, 1e-8 within 0.4 ms for 3-4 more iterations on Table 1."""
     max_rounds: int = 4
-    """Most IPOPT solves per plan: the first, slot refills and verifier-driven back-off repairs."""
+    """Most IPOPT solves per plan: the first, its fallback re-solve, slot refills and back-off repairs."""
     repair_margin_m: float = 2.0
     """Added to a target's back-off beyond the depth by which the verifier found its zone entered (m)."""
     sample_dt_s: float = 10.0
