@@ -32,13 +32,14 @@ import casadi as ca
 import numpy as np
 
 from workbench.domains import Shape, outline
-from workbench.model import dynamics
+from workbench.model import SHIP_COEFFICIENTS, dynamics
 
 from .jit import compiled
 from .smooth_zones import growth_bound_m, margin_function, one_hot
 from .transcription import Bounds, OcpModel
 
-SHIP_FIELDS = ("a1", "a2_s", "a3_s2", "k1_per_s", "T1_s", "T2_s", "k2_ms_per_rpm")
+SHIP_FIELDS = SHIP_COEFFICIENTS
+"""The ship's coefficients among the NLP's global parameters (the fields ``dynamics`` reads)."""
 GLOBAL_FIELDS = SHIP_FIELDS + ("course0_rad", "horizon_m", "speed0_ms", "ds_m", "centre_offset", "delta_m",
                                "t_ref_s", "lipschitz")
 TARGET_FIELDS = ("x0_m", "y0_m", "vx_ms", "vy_ms", "course_rad", "ld_m", "wd_m", "radius_m",
