@@ -37,6 +37,8 @@ import numpy as np
 
 from workbench.domains import Shape
 
+from .layout import SUBS
+
 try:
     import numba
 except ImportError:  # pragma: no cover - numba is a dependency; the numpy path still works without it
@@ -380,17 +382,22 @@ def near_states(km, t_s, cross, along, box, geo, reach):
     near = np.zeros((n_f, n_j), dtype=np.bool_)
     for f in range(n_f):
         bx = box[km[f]]
-        ts = t_s[f]
-        t_end = ts + bx[3]
         for j in range(n_j):
-            r = reach[j]
-            ta1 = geo[j, 0] + geo[j, 1] * ts
-            ta2 = geo[j, 0] + geo[j, 1] * t_end
-            tc1 = geo[j, 2] + geo[j, 3] * ts
-            tc2 = geo[j, 2] + geo[j, 3] * t_end
-            near[f, j] = ((max(ta1, ta2) + r > along) and (min(ta1, ta2) - r < along + bx[0])
-                          and (max(tc1, tc2) + r > cross[f] + bx[1]) and (min(tc1, tc2) - r < cross[f] + bx[2]))
+            near[f, j] = _reach_meets(geo, j, reach[j], t_s[f], bx, along, cross[f])
     return near
+
+
+@njit
+def _reach_meets(geo, j, r, ts, bx, along, cross):
+    """Whether the box swept by target j's zone reach r (m) from time ``ts`` (s) to ``ts + bx[3]`` meets a reach
+    box ``bx`` (along max, cross min, cross max (m), longest duration (s)) of moves leaving (``along``, ``cross``)."""
+    t_end = ts + bx[3]
+    ta1 = geo[j, 0] + geo[j, 1] * ts
+    ta2 = geo[j, 0] + geo[j, 1] * t_end
+    tc1 = geo[j, 2] + geo[j, 3] * ts
+    tc2 = geo[j, 2] + geo[j, 3] * t_end
+    return ((max(ta1, ta2) + r > along) and (min(ta1, ta2) - r < along + bx[0])
+            and (max(tc1, tc2) + r > cross + bx[1]) and (min(tc1, tc2) - r < cross + bx[2]))
 
 
 @njit
@@ -407,7 +414,7 @@ def stage_entries(n, near, km, i_s, t_s, cross, along, n_lat, n_stages, sub_box,
     target) pairs.
     """
     n_f, n_j = near.shape
-    subs = 4
+    subs = SUBS
     # (state x subgroup, target) pairs, ordered by state, target, subgroup
     n_near = 0
     for f in range(n_f):
@@ -418,22 +425,12 @@ def stage_entries(n, near, km, i_s, t_s, cross, along, n_lat, n_stages, sub_box,
     mark = np.zeros(n_f * subs, dtype=np.bool_)
     n_p = 0
     for f in range(n_f):
-        ts = t_s[f]
-        xc = cross[f]
         for j in range(n_j):
             if not near[f, j]:
                 continue
-            r = reach[j]
             for s in range(subs):
                 sid = km[f] * subs + s
-                sb = sub_box[sid]
-                t_end = ts + sb[3]
-                ta1 = geo[j, 0] + geo[j, 1] * ts
-                ta2 = geo[j, 0] + geo[j, 1] * t_end
-                tc1 = geo[j, 2] + geo[j, 3] * ts
-                tc2 = geo[j, 2] + geo[j, 3] * t_end
-                if ((max(ta1, ta2) + r > along) and (min(ta1, ta2) - r < along + sb[0])
-                        and (max(tc1, tc2) + r > xc + sb[1]) and (min(tc1, tc2) - r < xc + sb[2])
+                if (_reach_meets(geo, j, reach[j], t_s[f], sub_box[sid], along, cross[f])
                         and (sub_start[sid + 1] > sub_start[sid])):
                     p_c[n_p] = f * subs + s
                     p_j[n_p] = j
