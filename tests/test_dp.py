@@ -213,10 +213,12 @@ def _many34():
 
 @pytest.mark.parametrize("case", ["table1", "table1_strict", "many34", "blocked"])
 def test_all_targets_at_once_equals_one_target_at_a_time(case, table1_problem, make_problem, monkeypatch):
-    """A stage's checks run over all targets at once (small stages) or target by target (large stages,
-    ``checks.BATCH_PAIRS``); forced either way, the recursion penalises the same moves: the same J (to
-    1e-9 s), path and status, including where penalties decide."""
+    """On the numpy path a stage's checks run over all targets at once (small stages) or target by target (large
+    stages, ``checks.BATCH_PAIRS``); forced either way, the recursion penalises the same moves: the same J (to
+    1e-9 s), path and status, including where penalties decide. The compiled kernel checks every stage at once
+    (the limit does not apply to it) and gives the numpy paths' plan."""
     import methods.dp.checks as checks
+    from methods.dp.kernel import available as kernel_available
 
     if case == "blocked":
         problem = make_problem([{"id": 3, "bearing_deg": 0.0, "distance_nm": 5.0, "course_deg": 0.0,
@@ -228,8 +230,13 @@ def test_all_targets_at_once_equals_one_target_at_a_time(case, table1_problem, m
     plans = []
     for limit in (10**9, 0):
         monkeypatch.setattr(checks, "BATCH_PAIRS", limit)
-        plans.append(method.solve(problem))
+        plans.append(method.using_kernel("numpy").solve(problem))
     batched, single = plans
+    if kernel_available():  # limit 0: every stage is "large", which the kernel still checks at once
+        compiled = method.using_kernel("numba").solve(problem)
+        assert compiled.stats["J_dp_s"] == pytest.approx(single.stats["J_dp_s"], abs=1e-9)
+        assert compiled.status is single.status
+        np.testing.assert_array_equal(compiled.x_m, single.x_m)
     assert batched.stats["move_target_checks"] > 0
     assert batched.stats["J_dp_s"] == pytest.approx(single.stats["J_dp_s"], abs=1e-9)
     assert batched.status is single.status

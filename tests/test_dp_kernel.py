@@ -95,19 +95,32 @@ def test_kernel_margins_equal_numpys_with_growth(table1, shape):
         assert np.array_equal(g < 0.0, ref < 0.0)
 
 
-def test_kernel_and_numpy_give_the_same_plan_with_growth(table1):
+def test_kernel_and_numpy_give_the_same_plan_with_growth(table1, monkeypatch):
+    """The grown zones of the robust policy (whose wide duty lattice has large stages)."""
     problem = compile_problem(table1, "ellipse", policy="colreg", robust="a823")
-    _same_plan(*(DynamicProgramming.with_options(mesh_nm=2.0).using_kernel(k).solve(problem)
-                 for k in ("numba", "numpy")))
+    _kernel_and_numpy(DynamicProgramming.with_options(mesh_nm=2.0), problem, monkeypatch)
 
 
-def _same_plan(a, b):
+def _kernel_and_numpy(method, problem, monkeypatch):
+    """The kernel's plan against the numpy path's, that path with every stage checked at once (the kernel's steps:
+    the same work counters too) and as it runs by default (large stages one target at a time: the same plan)."""
+    import methods.dp.checks as checks
+
+    compiled = method.using_kernel("numba").solve(problem)
+    _same_plan(compiled, method.using_kernel("numpy").solve(problem), same_work=False)
+    with monkeypatch.context() as mp:
+        mp.setattr(checks, "BATCH_PAIRS", 10**9)
+        _same_plan(compiled, method.using_kernel("numpy").solve(problem))
+
+
+def _same_plan(a, b, same_work: bool = True):
     assert a.status is b.status
     assert a.J_s == pytest.approx(b.J_s, rel=1e-12)
     assert a.stats["J_dp_s"] == pytest.approx(b.stats["J_dp_s"], rel=1e-12)
     for name in ("t_s", "x_m", "y_m", "psi_rad", "rudder_rad", "rpm"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert a.stats["move_target_checks"] == b.stats["move_target_checks"]
+    if same_work:
+        assert a.stats["move_target_checks"] == b.stats["move_target_checks"]
 
 
 def _cases(every: bool):
@@ -121,27 +134,24 @@ def _cases(every: bool):
 
 
 @pytest.mark.parametrize(("path", "shape", "strict"), list(_cases(every=False)))
-def test_kernel_and_numpy_give_the_same_plan(path, shape, strict):
+def test_kernel_and_numpy_give_the_same_plan(path, shape, strict, monkeypatch):
     problem = compile_problem(load_scenario(path), shape, policy="paper")
-    kw = dict(strict=strict)
-    _same_plan(*(DynamicProgramming.with_options(**kw).using_kernel(k).solve(problem) for k in ("numba", "numpy")))
+    _kernel_and_numpy(DynamicProgramming.with_options(strict=strict), problem, monkeypatch)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("path", "shape", "strict"), list(_cases(every=True)))
-def test_kernel_and_numpy_give_the_same_plan_everywhere(path, shape, strict):
-    """Every bundled scenario x shape x mode at Delta-x = 1 and 2 nm (about a minute)."""
+def test_kernel_and_numpy_give_the_same_plan_everywhere(path, shape, strict, monkeypatch):
+    """Every bundled scenario x shape x mode at Delta-x = 1 and 2 nm (about two minutes)."""
     problem = compile_problem(load_scenario(path), shape, policy="paper")
     for mesh in (1.0, 2.0):
-        kw = dict(mesh_nm=mesh, strict=strict)
-        _same_plan(*(DynamicProgramming.with_options(**kw).using_kernel(k).solve(problem) for k in ("numba", "numpy")))
+        _kernel_and_numpy(DynamicProgramming.with_options(mesh_nm=mesh, strict=strict), problem, monkeypatch)
 
 
-def test_kernel_and_numpy_agree_with_speed_changes():
+def test_kernel_and_numpy_agree_with_speed_changes(monkeypatch):
     path = next(p for p in SCENARIOS if p.stem == "table1_restricted")
     problem = compile_problem(load_scenario(path), "ellipse", maneuver="course+speed", policy="paper")
-    kw = dict(mesh_nm=2.0)
-    _same_plan(*(DynamicProgramming.with_options(**kw).using_kernel(k).solve(problem) for k in ("numba", "numpy")))
+    _kernel_and_numpy(DynamicProgramming.with_options(mesh_nm=2.0), problem, monkeypatch)
 
 
 def _stage_states(problem, method, fw, n):

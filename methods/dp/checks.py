@@ -19,13 +19,13 @@ All targets at once. At the default mesh a stage has a few hundred (state, targe
 cost is mostly per numpy call, so the pairs of all targets go through the screens together and
 each round's samples through one ``ZoneChecker.classify`` call (the constant-scale risk bounds)
 and one ``ZoneChecker.risk_inside`` call (the risk network, only at the samples the bounds leave
-undecided, on moves not yet known to enter some zone). A stage with more than ``BATCH_PAIRS``
-pairs (finer meshes) is checked one target at a time instead (``_check_target``, with
-``ZoneChecker.inside``): there the arrays are large and the target's data as scalars beat
-gathering it per move and sample. Both give the same penalised moves (tested). With the compiled
-kernel (``checker.kernel``) the screens, the expansions and the batched samples run in numba
-(``kernel.near_states``, ``kernel.stage_entries``, ``kernel.check_entries``); the numpy functions
-here are their reference (the same entries, tested).
+undecided, on moves not yet known to enter some zone). On the numpy path a stage with more than
+``BATCH_PAIRS`` pairs (finer meshes, the colreg duties' wide lattice) is checked one target at a time
+instead (``_check_target``, with ``ZoneChecker.inside``): there the arrays are large and the
+target's data as scalars beat gathering it per move and sample. Both give the same penalised moves
+(tested). With the compiled kernel (``checker.kernel``) every stage is checked all at once, the
+screens, the expansions and the samples in numba (``kernel.near_states``, ``kernel.stage_entries``,
+``kernel.check_entries``); the numpy functions here are their reference (the same entries, tested).
 
 Check stride. Between two check samples the relative path (length l) can dip into a smooth
 convex zone by at most about l^2 / (8 rho), rho the smallest curvature radius of its boundary;
@@ -53,9 +53,13 @@ next the rest of the moves that the first did not penalise (a move needs only on
 TARGET_ROUND_STRIDE = 4
 """The first round's stride of the one-target-at-a-time path (every 4th, then the rest)."""
 BATCH_PAIRS = 600
-"""Stages with at most this many (state, target) pairs after the first screen check all targets at once
-(the per-call overhead of numpy and the risk network dominates there: the default mesh); larger stages
-(finer meshes) one target at a time, where scalar target data beat gathering it per move and sample."""
+"""On the numpy path, stages with at most this many (state, target) pairs after the first screen check all
+targets at once (the per-call overhead of numpy and the risk network dominates there: the default mesh); larger
+stages (finer meshes, the wide lattice of the colreg duties) one target at a time, where scalar target data beat
+gathering it per move and sample. The compiled kernel checks every stage all at once: its entries and samples are
+loops, not gathered arrays (a robust Monte Carlo sample of Table 1, whose wide lattice has stages of thousands of
+pairs, went from 7.8 to 2.0 s median, 95.6 to 15.6 s for 7 samples, with the same plans: docs/decisions.md item
+42)."""
 
 
 class TargetGeometry:
@@ -174,7 +178,7 @@ def _check_states(n, fin, grid, table, lay, checker, geo, t_row, counters, found
     n_near = int(np.count_nonzero(near))
     if n_near == 0:
         return
-    if n_near > BATCH_PAIRS:  # a large stage: one target at a time, each with scalar target data
+    if n_near > BATCH_PAIRS and checker.kernel is None:  # a large stage: one target at a time (numpy path)
         counters["state_target_pairs"] += n_near
         for j in np.flatnonzero(near.any(axis=0)):
             res = _check_target(int(j), n, grid, table, lay, checker, geo, np.flatnonzero(near[:, j]), km, i_s,
