@@ -13,12 +13,15 @@ re-plans (evenly spread over the run), in this process and alternating:
   rebuilds them: the re-plan keeps the route's lattice spacing), the CasADi methods on their built solver
   (``transcription.cached``) from the shifted previous primal-dual solution (``methods/ocp/warm.py``);
 - **cold**: the same problem solved as a first plan is: the DP after ``move_table`` / ``layout`` /
-  ``turn_profile`` caches are cleared (it simulates its move tables again), the CasADi methods after the
-  transcription cache is cleared (the NLP and IPOPT solver built again; the compiled zone library stays, it is
-  per machine) from their default initial guess (the DP plan).
+  ``turn_profile`` caches are cleared, twice: with the disk cache of move tables out of use (it simulates them
+  again: a re-plan that reuses nothing, the comparison issue 17 asks for) and with it (a new process on a machine
+  where they were built before, decision 40); the CasADi methods after the transcription cache is cleared (the NLP
+  and IPOPT solver built again; the compiled zone library stays, it is per machine) from their default initial
+  guess (the DP plan).
 
 It prints the medians (and the loop's own latencies: problem from the tracks + solve + splice), their ratio,
-and the acceptance of issue 17: dp warm median <= 30 ms, collocation <= 300 ms, each >= 10x faster than cold.
+and the acceptance of issue 17: dp warm median <= 30 ms, collocation <= 300 ms, each >= 10x faster than cold (the
+DP against the cold re-plan that builds its tables; the ratio against the disk cache is printed beside it).
 Wall-clock medians on a shared machine: the ratio, measured in the same run, is the figure that travels.
 """
 
@@ -30,6 +33,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -63,6 +67,21 @@ def clear_caches(method_name: str) -> None:
         transcription.clear_cache()
 
 
+@contextlib.contextmanager
+def without_disk_tables(method_name: str):
+    """The DP's disk cache of move tables out of use (``moves._folder`` says None) inside the block."""
+    if method_name != "dp":
+        yield
+        return
+    from methods.dp import moves
+
+    moves._UNUSABLE.append("bench_replan: a cold re-plan that builds its move tables")
+    try:
+        yield
+    finally:
+        moves._UNUSABLE.pop()
+
+
 def timed(fn) -> tuple[float, object]:
     clock = time.perf_counter()
     out = fn()
@@ -82,7 +101,7 @@ def bench(method_name: str, scenario: str, states: int, policy: str = "colreg") 
     if len(cases) > states:
         step = len(cases) / states
         cases = [cases[int(i * step)] for i in range(states)]
-    warm, cold, statuses = [], [], []
+    warm, cold, built, statuses = [], [], [], []
     warm_capable = hasattr(method, "warm_start")
     for pb, ws in cases:
         if warm_capable:
@@ -90,22 +109,30 @@ def bench(method_name: str, scenario: str, states: int, policy: str = "colreg") 
         else:
             w_ms, plan = timed(lambda pb=pb: method.solve(pb))
         clear_caches(method_name)
-        c_ms, cold_plan = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
+        with without_disk_tables(method_name):
+            b_ms, cold_plan = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
+        if method_name == "dp":
+            clear_caches(method_name)
+            c_ms, _ = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
+        else:
+            c_ms = b_ms
         if warm_capable:  # the loop's solver again for the next warm solve (its build is not the warm figure)
             method.solve_with_details(pb, warm=ws)
         else:
             method.solve(pb)
         warm.append(w_ms)
         cold.append(c_ms)
+        built.append(b_ms)
         statuses.append((plan.status.value, cold_plan.status.value))
-    w_med, c_med = statistics.median(warm), statistics.median(cold)
+    w_med, c_med, b_med = statistics.median(warm), statistics.median(cold), statistics.median(built)
     return {"method": method_name, "policy": policy, "scenario": scenario, "run_s": run_s, "replans": len(loop_ms),
             "loop_latency_ms_median": statistics.median(loop_ms) if loop_ms else float("nan"),
             "loop_latency_ms_p95": sorted(loop_ms)[int(0.95 * (len(loop_ms) - 1))] if loop_ms else float("nan"),
             "states": len(cases), "warm_ms_median": w_med, "cold_ms_median": c_med, "ratio": c_med / w_med,
-            "warm_ms": warm, "cold_ms": cold, "statuses": statuses,
+            "cold_built_ms_median": b_med, "ratio_built": b_med / w_med,
+            "warm_ms": warm, "cold_ms": cold, "cold_built_ms": built, "statuses": statuses,
             "goal_ms": GOALS_MS.get(method_name), "met": w_med <= GOALS_MS.get(method_name, float("inf"))
-            and c_med / w_med >= RATIO_GOAL}
+            and b_med / w_med >= RATIO_GOAL}
 
 
 def main() -> int:
@@ -122,10 +149,11 @@ def main() -> int:
         out.append(r)
         print(f"{m} ({args.policy} policy): closed-loop run {r['run_s']:.1f} s, {r['replans']} re-plans; loop latency "
               f"median {r['loop_latency_ms_median']:.1f} ms (p95 {r['loop_latency_ms_p95']:.1f} ms)")
+        disk = (f"; with the move tables from the disk cache {r['cold_ms_median']:.1f} ms, {r['ratio']:.1f}x"
+                if m == "dp" else "")
         print(f"  {r['states']} states: warm median {r['warm_ms_median']:.1f} ms, cold median "
-              f"{r['cold_ms_median']:.1f} ms, ratio {r['ratio']:.1f}x; goal <= {r['goal_ms']:g} ms and "
-              f">= {RATIO_GOAL:g}x: "
-              f"{'met' if r['met'] else 'NOT met'}")
+              f"{r['cold_built_ms_median']:.1f} ms, ratio {r['ratio_built']:.1f}x{disk}; goal <= {r['goal_ms']:g} ms "
+              f"and >= {RATIO_GOAL:g}x: {'met' if r['met'] else 'NOT met'}")
         bad = [s for s in r["statuses"] if s[0] not in ("optimal", "feasible")]
         if bad:
             print(f"  warm solves not optimal/feasible: {len(bad)} of {len(r['statuses'])} ({bad[:3]}...)")
