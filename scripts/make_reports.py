@@ -69,10 +69,9 @@ STUDIES = {
     # paper's policy, the navigator's, and the navigator's with the zones grown for those errors
     "montecarlo_table1": [*MONTECARLO, "--policy", "paper"],
     "montecarlo_table1_colreg": [*MONTECARLO, "--policy", "colreg"],
-    # 300 samples, not 1,000: a robust colreg DP plan takes seconds (the grown zones send most samples through the
-    # restriction cascade and the wider lattice), 180 samples took 25 min at load 6-7 on 2 cores
-    "montecarlo_table1_robust": [*MONTECARLO[:4], "300", *MONTECARLO[5:], "--policy", "colreg", "--robust", "a823",
-                                 "--jobs", "2"],
+    # the 1,000 samples issue 16 asks for; a robust colreg DP plan takes seconds (the grown zones send most samples
+    # through the restriction cascade and the wider lattice): tens of minutes on 2 cores
+    "montecarlo_table1_robust": [*MONTECARLO, "--policy", "colreg", "--robust", "a823", "--jobs", "2"],
     # closed-loop encounters (issues 17, 18, docs/simulation.md): the Imazu suite and Table 1, three behaviours, seed 1
     "sim_imazu": ["workbench", "simulate", *IMAZU, "scenarios/table1.toml", "scenarios/table1_restricted.toml",
                   "--method", SIM_METHODS, "--policy", "colreg", "--behaviour", "cv,colreg,random", "--seed", "1",
