@@ -113,6 +113,16 @@ class ZoneModel(Settings):
 
 
 @dataclass(frozen=True)
+class CollocationZoneModel(ZoneModel):
+    """``ZoneModel`` with collocation's slot distance: 2,000 m, measured on every bundled scenario and shape
+    (docs/decisions.md item 43); shooting keeps 3,000 m (not measured there: one coarse 34-target case moved to
+    another local optimum)."""
+
+    near_m: float = opt(2000.0, "m", "a target gets a slot at a point if the guess passes within this distance of her "
+                        "containing circle", lo=0.0, hi=1e5, lo_open=True)
+
+
+@dataclass(frozen=True)
 class RepairLoop(Settings):
     """The solve loop around IPOPT: fallback, slot refills and verifier-driven back-off repairs."""
 
@@ -504,6 +514,7 @@ class Collocation(_OcpMethod):
 
     name: ClassVar[str] = "collocation"
     grid: CollocationGrid = field(default_factory=CollocationGrid)
+    zones: ZoneModel = field(default_factory=CollocationZoneModel)
 
     def _settings(self) -> tuple:
         return ("degree", self.grid.degree, "scheme", self.grid.scheme)
