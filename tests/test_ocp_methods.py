@@ -203,3 +203,22 @@ def test_unavoidable_target_is_infeasible(make_problem):
     plan = solve_and_verify(problem, get_method("shooting", init="straight"))
     assert plan.status in (PlanStatus.INFEASIBLE, PlanStatus.FAILED)
     assert "violated" in plan.message and not plan.verification.ok
+
+
+def test_collocation_slots_only_near_targets_and_keeps_the_plan(table1):
+    """Decision 43: collocation's default slot distance (2,000 m; shooting keeps 3,000 m) fills fewer slots on Table
+    1 under colreg than 3,000 m and gives the same plan. Tolerance 0.05 s on J: over the 68 bundled collocation cases
+    the two distances' plans differed by at most 0.004 s (IPOPT tol 1e-7 on the scaled NLP), with room for another
+    machine's rounding."""
+    from workbench.problem import compile_problem
+
+    assert get_method("collocation").zones.near_m == 2000.0
+    assert get_method("shooting").zones.near_m == 3000.0
+    problem = compile_problem(table1, "ellipse", policy="colreg")
+    near, far = (get_method("collocation", **({} if d is None else {"zones.near_m": d})).solve(problem)
+                 for d in (None, 3000.0))
+    for plan in (near, far):
+        assert plan.status is PlanStatus.OPTIMAL, plan.message
+    assert near.J_s == pytest.approx(far.J_s, abs=0.05)
+    used = [plan.stats["rounds"][0]["slots_used"] for plan in (near, far)]
+    assert used[0] < used[1], used
