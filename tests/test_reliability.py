@@ -208,15 +208,6 @@ def test_worker_counts_are_capped(monkeypatch, tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------------------ item 13: Ctrl-C
-INTERRUPTED_SAMPLES = 5000
-"""Samples of the interrupted Monte Carlo studies: enough that a study is still running when Ctrl-C comes. With
-400, both studies once exited 0 with no message in a full run on a loaded machine (load about 5), after the DP's
-duty-lattice checks became about 4x faster (docs/decisions.md item 42): head_on's samples take about 30 ms at a
-2 nm mesh, so 400 could all finish in the window between the third record and the signal (the likely cause; the
-tests passed alone, 3 of 3 at load 3). 5,000 leave no such window, and only the first few tasks run: the rest
-are cancelled by the interrupt."""
-
-
 def _interrupt(argv, out: Path, pattern: str, n: int, timeout: float = 240.0):
     """Start ``workbench ARGV --out OUT``, wait until ``n`` files match ``pattern`` in OUT, send SIGINT to its
     process group (as a terminal's Ctrl-C does) and return (returncode, stdout, stderr, files kept)."""
@@ -262,21 +253,21 @@ def test_ctrl_c_stops_a_process_pool_comparison_and_keeps_finished_rows(tmp_path
 
 def test_ctrl_c_stops_a_process_pool_study_and_keeps_finished_tasks(tmp_path):
     out = tmp_path / "mc"
-    argv = ["montecarlo", HEAD_ON, "--samples", str(INTERRUPTED_SAMPLES), "--seed", "1", "--set", "mesh_nm=2.0",
-            "--jobs", "2", "--quiet", "--no-report"]
+    argv = ["montecarlo", HEAD_ON, "--samples", "400", "--seed", "1", "--set", "mesh_nm=2.0", "--jobs", "2",
+            "--quiet", "--no-report"]
     rc, text, err, kept = _interrupt(argv, out, "runs/*.json", 3)
-    _assert_interrupted(rc, err, f"of {INTERRUPTED_SAMPLES} tasks finished and kept in")
-    assert 3 <= len(kept) < INTERRUPTED_SAMPLES
+    _assert_interrupted(rc, err, "of 400 tasks finished and kept in")
+    assert 3 <= len(kept) < 400
     assert not (out / "samples.csv").exists()
 
 
 def test_ctrl_c_on_the_local_dask_cluster_prints_no_worker_tracebacks(tmp_path):
     pytest.importorskip("distributed")
     out = tmp_path / "mc"
-    argv = ["montecarlo", HEAD_ON, "--samples", str(INTERRUPTED_SAMPLES), "--seed", "1", "--set", "mesh_nm=2.0",
-            "--jobs", "2", "--scheduler", "local", "--quiet", "--no-report"]
+    argv = ["montecarlo", HEAD_ON, "--samples", "400", "--seed", "1", "--set", "mesh_nm=2.0", "--jobs", "2",
+            "--scheduler", "local", "--quiet", "--no-report"]
     rc, text, err, kept = _interrupt(argv, out, "runs/*.json", 3)
-    _assert_interrupted(rc, err, f"of {INTERRUPTED_SAMPLES} tasks finished and kept in")
+    _assert_interrupted(rc, err, "of 400 tasks finished and kept in")
     assert len(kept) >= 3 and not (out / ".dask-scratch").exists()
 
 
