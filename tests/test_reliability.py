@@ -208,12 +208,20 @@ def test_worker_counts_are_capped(monkeypatch, tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------------------ item 13: Ctrl-C
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _interrupt(argv, out: Path, pattern: str, n: int, timeout: float = 240.0):
     """Start ``workbench ARGV --out OUT``, wait until ``n`` files match ``pattern`` in OUT, send SIGINT to its
-    process group (as a terminal's Ctrl-C does) and return (returncode, stdout, stderr, files kept)."""
+    process group (as a terminal's Ctrl-C does) and return (returncode, stdout, stderr, files kept).
+
+    The command starts with SIGINT at its default, as a shell starts it: a child inherits an ignored SIGINT, and
+    in a full test run something before these tests leaves this process with SIGINT ignored (seen twice in a
+    fresh clone: the studies ran to the end and exited 0; reproduced by ignoring SIGINT before pytest starts)."""
     proc = subprocess.Popen([sys.executable, "-m", "workbench", *map(str, argv), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
     try:
         deadline = time.monotonic() + timeout
         while len(list(out.glob(pattern))) < n:
