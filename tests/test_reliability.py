@@ -216,9 +216,9 @@ def _interrupt(argv, out: Path, pattern: str, n: int, timeout: float = 240.0):
     """Start ``workbench ARGV --out OUT``, wait until ``n`` files match ``pattern`` in OUT, send SIGINT to its
     process group (as a terminal's Ctrl-C does) and return (returncode, stdout, stderr, files kept).
 
-    The command starts with SIGINT at its default, as a shell starts it: a child inherits an ignored SIGINT, and
-    in a full test run something before these tests leaves this process with SIGINT ignored (seen twice in a
-    fresh clone: the studies ran to the end and exited 0; reproduced by ignoring SIGINT before pytest starts)."""
+    The command starts with SIGINT at its default, as a terminal starts it: a child inherits an ignored SIGINT,
+    and a test run started in the background by a non-interactive shell (``cmd &``, ``nohup``) has SIGINT
+    ignored from the start (seen twice: the studies ran to the end and exited 0)."""
     proc = subprocess.Popen([sys.executable, "-m", "workbench", *map(str, argv), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
                             start_new_session=True, preexec_fn=_default_sigint)
