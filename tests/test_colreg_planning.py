@@ -210,7 +210,7 @@ def test_robust_plan_records_its_model_and_round_trips(tmp_path):
 
 def test_robust_monte_carlo_keeps_out_of_the_true_zones():
     """A few Table 1 samples with A.823 errors: every colreg+a823 plan is verified safe against the true traffic
-    (the committed 300-sample study, reports/montecarlo_table1_robust, measures the rate)."""
+    (the committed 1,000-sample study, reports/montecarlo_table1_robust, measures the rate)."""
     from workbench.studies.montecarlo import build_tasks, run_montecarlo_task
 
     tasks = build_tasks(_scenario("table1"), 3, 7, ["dp"], ["ellipse"], policy="colreg+a823")

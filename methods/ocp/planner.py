@@ -94,6 +94,10 @@ class ShootingGrid(Grid):
                          "constraints too)", lo=1, hi=50)
 
 
+NEAR_M_DOC = "a target gets a slot at a point if the guess passes within this distance of her containing circle"
+"""The description of ``zones.near_m`` (``ZoneModel`` and collocation's ``CollocationZoneModel``)."""
+
+
 @dataclass(frozen=True)
 class ZoneModel(Settings):
     """How the targets' zones enter the NLP (see smooth_zones and slots)."""
@@ -108,8 +112,7 @@ class ZoneModel(Settings):
     slots: int = opt(2, "", "full zone constraints per path point (its nearest targets)", lo=1, hi=16)
     cheap_slots: int = opt(2, "", "cheap conservative bounds (containing circles) per path point for the next-nearest "
                            "targets", lo=0, hi=16)
-    near_m: float = opt(3000.0, "m", "a target gets a slot at a point if the guess passes within this distance of her "
-                        "containing circle", lo=0.0, hi=1e5, lo_open=True)
+    near_m: float = opt(3000.0, "m", NEAR_M_DOC, lo=0.0, hi=1e5, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -118,8 +121,7 @@ class CollocationZoneModel(ZoneModel):
     (docs/decisions.md item 43); shooting keeps 3,000 m (not measured there: one coarse 34-target case moved to
     another local optimum)."""
 
-    near_m: float = opt(2000.0, "m", "a target gets a slot at a point if the guess passes within this distance of her "
-                        "containing circle", lo=0.0, hi=1e5, lo_open=True)
+    near_m: float = opt(2000.0, "m", NEAR_M_DOC, lo=0.0, hi=1e5, lo_open=True)
 
 
 @dataclass(frozen=True)
