@@ -12,17 +12,20 @@ re-plans (evenly spread over the run), in this process and alternating:
 - **warm**: the solve as the loop makes it: the DP with its move tables and layout cached (the loop never
   rebuilds them: the re-plan keeps the route's lattice spacing), the CasADi methods on their built solver
   (``transcription.cached``) from the shifted previous primal-dual solution (``methods/ocp/warm.py``);
-- **cold**: the same problem solved as a first plan is: the DP after ``move_table`` / ``layout`` /
-  ``turn_profile`` caches are cleared, twice: with the disk cache of move tables out of use (it simulates them
-  again: a re-plan that reuses nothing, the comparison issue 17 asks for) and with it (a new process on a machine
-  where they were built before, decision 40); the CasADi methods after the transcription cache is cleared (the NLP
-  and IPOPT solver built again; the compiled zone library stays, it is per machine) from their default initial
-  guess (the DP plan).
+- **cold**: the same problem solved as a first plan is, twice:
+  - reusing nothing (the comparison issue 17 asks for): the DP after its ``move_table`` / ``layout`` /
+    ``turn_profile`` caches are cleared, with the disk cache of move tables out of use (it simulates them again);
+    the CasADi methods with a new, empty cache folder (``WORKBENCH_CACHE_DIR``: the zone constraint's C library
+    is generated and compiled again, and the DP of their initial guess builds its tables) and the transcription
+    and DP caches cleared (the NLP and the IPOPT solver built again);
+  - with the per-machine disk caches (a new process on a machine where they were made before, decisions 26 and
+    40): the DP's move tables read from disk; the CasADi methods' compiled library loaded, the NLP built again,
+    the DP guess with its move tables read from disk.
 
-It prints the medians (and the loop's own latencies: problem from the tracks + solve + splice), their ratio,
-and the acceptance of issue 17: dp warm median <= 30 ms, collocation <= 300 ms, each >= 10x faster than cold (the
-DP against the cold re-plan that builds its tables; the ratio against the disk cache is printed beside it).
-Wall-clock medians on a shared machine: the ratio, measured in the same run, is the figure that travels.
+It prints the medians (and the loop's own latencies: problem from the tracks + solve + splice), both ratios, and
+the acceptance of issue 17: dp warm median <= 30 ms, collocation <= 300 ms, each >= 10x faster than the cold
+re-plan that reuses nothing (the ratio against the disk caches is printed beside it). Wall-clock medians on a
+shared machine: the ratio, measured in the same run, is the figure that travels.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import contextlib  # noqa: E402
 import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -68,18 +72,32 @@ def clear_caches(method_name: str) -> None:
 
 
 @contextlib.contextmanager
-def without_disk_tables(method_name: str):
-    """The DP's disk cache of move tables out of use (``moves._folder`` says None) inside the block."""
-    if method_name != "dp":
-        yield
-        return
+def reusing_nothing(method_name: str):
+    """Inside the block nothing made before is reused: the DP's disk cache of move tables out of use
+    (``moves._folder`` says None); for the CasADi methods a new, empty cache folder (their zone library compiled
+    again, the DP guess's tables built) and the DP's caches cleared too."""
     from methods.dp import moves
 
-    moves._UNUSABLE.append("bench_replan: a cold re-plan that builds its move tables")
-    try:
-        yield
-    finally:
-        moves._UNUSABLE.pop()
+    if method_name == "dp":
+        moves._UNUSABLE.append("bench_replan: a cold re-plan that builds its move tables")
+        try:
+            yield
+        finally:
+            moves._UNUSABLE.pop()
+        return
+    clear_caches("dp")
+    old = os.environ.get("WORKBENCH_CACHE_DIR")
+    with tempfile.TemporaryDirectory(prefix="bench-replan-") as folder:
+        os.chmod(folder, 0o700)
+        os.environ["WORKBENCH_CACHE_DIR"] = folder
+        try:
+            yield
+        finally:
+            if old is None:
+                os.environ.pop("WORKBENCH_CACHE_DIR", None)
+            else:
+                os.environ["WORKBENCH_CACHE_DIR"] = old
+            clear_caches("dp")  # the tables built in the folder are not this machine's cache
 
 
 def timed(fn) -> tuple[float, object]:
@@ -109,13 +127,10 @@ def bench(method_name: str, scenario: str, states: int, policy: str = "colreg") 
         else:
             w_ms, plan = timed(lambda pb=pb: method.solve(pb))
         clear_caches(method_name)
-        with without_disk_tables(method_name):
+        with reusing_nothing(method_name):
             b_ms, cold_plan = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
-        if method_name == "dp":
-            clear_caches(method_name)
-            c_ms, _ = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
-        else:
-            c_ms = b_ms
+        clear_caches(method_name)
+        c_ms, _ = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
         if warm_capable:  # the loop's solver again for the next warm solve (its build is not the warm figure)
             method.solve_with_details(pb, warm=ws)
         else:
@@ -149,11 +164,10 @@ def main() -> int:
         out.append(r)
         print(f"{m} ({args.policy} policy): closed-loop run {r['run_s']:.1f} s, {r['replans']} re-plans; loop latency "
               f"median {r['loop_latency_ms_median']:.1f} ms (p95 {r['loop_latency_ms_p95']:.1f} ms)")
-        disk = (f"; with the move tables from the disk cache {r['cold_ms_median']:.1f} ms, {r['ratio']:.1f}x"
-                if m == "dp" else "")
-        print(f"  {r['states']} states: warm median {r['warm_ms_median']:.1f} ms, cold median "
-              f"{r['cold_built_ms_median']:.1f} ms, ratio {r['ratio_built']:.1f}x{disk}; goal <= {r['goal_ms']:g} ms "
-              f"and >= {RATIO_GOAL:g}x: {'met' if r['met'] else 'NOT met'}")
+        print(f"  {r['states']} states: warm median {r['warm_ms_median']:.1f} ms; cold median reusing nothing "
+              f"{r['cold_built_ms_median']:.1f} ms, ratio {r['ratio_built']:.1f}x; with the disk caches "
+              f"{r['cold_ms_median']:.1f} ms, {r['ratio']:.1f}x; goal <= {r['goal_ms']:g} ms and >= {RATIO_GOAL:g}x "
+              f"(reusing nothing): {'met' if r['met'] else 'NOT met'}")
         bad = [s for s in r["statuses"] if s[0] not in ("optimal", "feasible")]
         if bad:
             print(f"  warm solves not optimal/feasible: {len(bad)} of {len(r['statuses'])} ({bad[:3]}...)")

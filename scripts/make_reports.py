@@ -29,11 +29,11 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SIM_METHODS = "dp,sbmpc,vo"
-"""Methods of the committed closed-loop suite (issues 17 and 18): the DP re-planning, the reactive baselines deciding
-at least every 30 s. The CasADi methods are left out: collocation's closed-loop runs took 126 s each on average
-(28 Imazu runs measured, load 5-6 on 2 cores; re-plan latency medians 0.3-33 s against the 10 s budget), about
-2.5 hours for the suite's 72; shooting's re-plans are slower still (docs/simulation.md, *Measured*)."""
+SIM_METHODS = "dp,collocation,sbmpc,vo"
+"""Methods of the committed closed-loop suite (issues 17 and 18): the DP and collocation re-planning, the reactive
+baselines deciding at least every 30 s. Shooting is left out: its re-plans are slower than collocation's, which took
+126 s a run before decision 44 and the loop's IPOPT limits, and about 15 s after (12 Imazu runs in 189 s on 2
+workers, the hard imazu12 and imazu19 among them; docs/simulation.md, *Measured*)."""
 
 POLICIES = ["--policy", "paper,colreg,colreg+a823"]
 """Every comparison report shows the cost of compliance: the paper's policy (the paper's figures), the navigator's,

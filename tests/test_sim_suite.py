@@ -106,3 +106,16 @@ def test_seed_lists(spec):
     from workbench.sim.cli import parse_seeds
 
     assert parse_seeds(spec) == {"1": [1], "1-3": [1, 2, 3], "1,3,7-8": [1, 3, 7, 8]}[spec]
+
+
+def test_the_loop_limits_ipopt_to_the_replan_budget_unless_set():
+    from workbench.sim.cli import SimulateError, method_options
+
+    out = method_options(["dp", "collocation", "shooting"], None, 10.0)
+    assert out["dp"] == {}  # no IPOPT: nothing added
+    assert out["collocation"] == {"n_intervals": "40", "ipopt.max_wall_time": "10.0"}
+    assert out["shooting"]["ipopt.max_wall_time"] == "10.0"
+    assert method_options(["collocation"], ["ipopt.max_wall_time=3"], 10.0)["collocation"]["ipopt.max_wall_time"] == "3"
+    assert "ipopt.max_wall_time" not in method_options(["collocation"], None)["collocation"]
+    with pytest.raises(SimulateError):
+        method_options(["dp", "collocation"], ["n_intervals=20"], 10.0)  # which method: METHOD.KEY=VALUE

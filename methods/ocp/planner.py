@@ -17,6 +17,10 @@ Solve loop (both methods):
    ``max_rounds`` solves in all, the fallback and refills included);
 6. the status from IPOPT's return status (``status``), downgraded to INFEASIBLE if the verifier still
    finds a zone entered; costates and the Hamiltonian from the multipliers (``certificate``).
+
+With ``ipopt.max_wall_time`` set (the closed loop sets it to its re-plan budget) no refill or repair round starts
+after that long. A warm re-plan (``solve_with_details(problem, warm=...)``, methods/ocp/warm.py) solves first with
+the re-plan variant (``transcription.REPLAN``: at most 60 iterations) and stops there if that does not converge.
 """
 
 from __future__ import annotations
@@ -65,6 +69,10 @@ class SolveDetails:
     P: np.ndarray
     p: np.ndarray
     assignment: Any
+    course_bounds: Any = None
+    """Under the colreg policy: the ``CourseBounds`` the solve imposed (None: none), for a warm re-plan."""
+    duties: tuple = ()
+    """((target id, encounter value), ...) of the problem the course bounds were made for."""
 
 
 @dataclass(frozen=True)
@@ -220,7 +228,7 @@ class _OcpMethod:
             stats.update(init="warm", init_source=warm.source, init_time_s=0.0)
         b = bounds(problem, guess.T_s)
         if problem.policy is Policy.COLREG:
-            b, duty_note = self._duty_bounds(problem, tr, guess, b, stats)
+            b, duty_note = self._duty_bounds(problem, tr, guess, b, stats, warm)
             init_note = "; ".join(n for n in (init_note, duty_note) if n)
         return guess, init_note, b
 
@@ -243,6 +251,7 @@ class _OcpMethod:
             "jit": jit_info,
         }
         guess, init_note, b = self._start(problem, tr, warm, stats)
+        course_bounds = stats.pop("_course_bounds", None)
         p = global_parameters(problem, self.zones.corner_smoothing_m, guess.T_s, self.zones.lipschitz)
         backoff = np.full(problem.n_targets, float(self.zones.backoff_m))
         q = target_parameters(problem, backoff, self.zones.corner_smoothing_m, ring=has_rings(problem),
@@ -256,22 +265,26 @@ class _OcpMethod:
         repairs = refills = fallbacks = 0
         internal_safe = None
         violated_ids: list[int] = []
+        wall = self.ipopt.get("max_wall_time")  # IPOPT's limit per call; the solve loop starts no round after it
+        deadline = start + float(wall) if isinstance(wall, int | float) and not isinstance(wall, bool) else None
         while True:
             P = self._parameters(tr, p, q, assign)
-            res = tr.solve(w, P, b, *(lam or (None, None)), warm=lam is not None)
+            res = tr.solve(w, P, b, *(lam or (None, None)), warm=lam is not None,
+                           replan=warm is not None and not rounds)
             rounds.append(_round(res, lam is not None, False, assign))
-            if (lam is None or len(rounds) == 1) and not _converged(res) and len(rounds) < self.repair.max_rounds:
-                # the first solve from the guess failed: again from the same guess with the fallback settings
+            if lam is None and len(rounds) == 1 and not _converged(res) and len(rounds) < self.repair.max_rounds:
+                # the first solve from the guess failed: again from the same guess with the fallback settings (not
+                # after a warm start: its caller starts again from the method's own guess, workbench.sim.replan)
                 res = tr.solve(w, P, b, fallback=True)
                 rounds.append(_round(res, False, True, assign))
                 fallbacks += 1
-            if not res.finite:
-                break
+            if not res.finite or (warm is not None and len(rounds) == 1 and not _converged(res)):
+                break  # (a warm start that did not converge: its caller starts again from the method's own guess)
             w, lam = res.w, (res.lam_g, res.lam_x)
             if assign is not None and len(rounds) < self.repair.max_rounds:
                 new = refill(assign, tr.path_states(w, p), q, ball_parameters(q), tr.model.n_slots,
                              tr.model.n_rest, self.zones.near_m, extra)
-                if new is not None:
+                if new is not None and not past(deadline):
                     assign = new
                     refills += 1
                     continue
@@ -283,7 +296,7 @@ class _OcpMethod:
             ver = verify(plan, problem, audit=False)
             internal_safe = ver.safe
             violated_ids = ver.violated_ids
-            if ver.safe or len(rounds) >= self.repair.max_rounds or not problem.n_targets:
+            if ver.safe or len(rounds) >= self.repair.max_rounds or not problem.n_targets or past(deadline):
                 break
             self._repair(tr, res, problem, ver, extra)
             repairs += 1
@@ -300,7 +313,7 @@ class _OcpMethod:
             msg = f"IPOPT failed ({res.return_status}{': ' + res.error if res.error else ''}); no finite iterate"
             stats["wall_time_s"] = time.perf_counter() - start
             return failed_plan(problem, self.name, msg, ipopt_time, build_time_s=build_time, iterations=iterations,
-                               stats=stats), SolveDetails(tr, res, P, p, assign)
+                               stats=stats), SolveDetails(tr, res, P, p, assign, course_bounds, duty_key(problem))
         status = plan_status(res.return_status)
         message = status_note(res.return_status)
         if init_note:
@@ -329,7 +342,8 @@ class _OcpMethod:
             plan = self._plan(problem, tr, res, status, ipopt_time, build_time, message, stats, iterations)
         if problem.policy is Policy.COLREG:
             plan = self._colreg_status(problem, plan, start)
-        return plan, SolveDetails(tr, res, P, p, assign)
+        return plan, SolveDetails(tr, res, P, p, assign, _on_solution_time(course_bounds, tr, res, stats),
+                                  duty_key(problem))
 
     # ------------------------------------------------------------------ pieces
     def _guess(self, problem, stats):
@@ -350,28 +364,37 @@ class _OcpMethod:
         stats.update(init="straight", init_time_s=0.0)
         return straight_guess(problem), note
 
-    def _duty_bounds(self, problem, tr, guess, b, stats) -> tuple[Bounds, str]:
+    def _duty_bounds(self, problem, tr, guess, b, stats, warm: WarmStart | None = None) -> tuple[Bounds, str]:
         """Under the colreg policy with the DP start or a warm start: ``b`` with the duties along the DP plan (of this
-        problem, cached; a warm re-plan starts from the shifted previous solution all the same) as per-point bounds
-        (``duties``), and a note for the message when they are not imposed; what was done in stats["colreg"]."""
+        problem, cached) as per-point bounds (``duties``), and a note for the message when they are not imposed; what
+        was done in stats["colreg"] and the course bounds in stats["_course_bounds"]. A warm start that carries the
+        previous solve's course bounds for the same duties (``warm.shifted_start``) takes those instead of this
+        problem's DP plan's: the re-plan keeps the manoeuvre the previous solve kept (docs/decisions.md item 44)."""
         info: dict[str, Any] = {"duties": {str(d.target_id): d.encounter.value for d in problem.duties},
                                 "bounds_from_dp": False}
         stats["colreg"] = info
-        if stats.get("init") not in ("dp", "warm"):  # a warm re-plan takes its bounds from this problem's DP plan too
+        if stats.get("init") not in ("dp", "warm"):
             info["reason"] = "no DP start"
             return b, "the COLREG duties come from the DP plan and are not imposed in the NLP without it (the audit " \
                       "decides)"
-        plan, _, _ = dp_plan(problem)  # cached: the guess's plan
-        cb, note, lifted = dp_course_bounds(problem, plan)
-        if cb is None:
-            info["reason"] = note
-            return b, note
+        if warm is not None and warm.course_bounds is not None and warm.duties == duty_key(problem):
+            cb, note, lifted, source = warm.course_bounds, "", 0, "previous solve"
+            dp_status = "not solved"
+        else:
+            plan, _, _ = dp_plan(problem)  # cached: the guess's plan
+            cb, note, lifted = dp_course_bounds(problem, plan)
+            source, dp_status = "DP plan", plan.status.value if plan is not None else "none"
+            if cb is None:
+                info["reason"] = note
+                return b, note
+        stats["_course_bounds"] = cb
         T = float(np.clip(guess.T_s, b.T_lb, b.T_ub))
         window = SETTLE_INTERVALS * T / tr.n_intervals
         t_points = tr.tau_points * T
         pb = point_bounds(cb, t_points, window, tr.n_intervals, tr.tau_points)
         psi_guess = np.interp(t_points, guess.t_s, guess.states[:, 2])
-        info.update(bounds_from_dp=True, dp_status=plan.status.value, lifted_samples=lifted, T_guess_s=T, **pb.stats)
+        info.update(bounds_from_dp=True, bounds_source=source, dp_status=dp_status, lifted_samples=lifted, T_guess_s=T,
+                    **pb.stats)
         inner = None
         if tr.inner_tau.size:  # shooting's inner RK4 states: the course bounded there as at the nodes
             t_inner = tr.inner_tau * T
@@ -468,6 +491,28 @@ class _OcpMethod:
         )
         return trajectory_plan(problem, self.name, states, controls, status, solve_time, build_time_s=build_time,
                                iterations=iterations, message=message, stats=stats)
+
+
+def past(deadline: float | None) -> bool:
+    """Whether the ``time.perf_counter()`` clock is past ``deadline`` (never when None)."""
+    return deadline is not None and time.perf_counter() > deadline
+
+
+def duty_key(problem) -> tuple:
+    """((target id, encounter value), ...) of ``problem``'s duties (what a warm start's course bounds were made for)."""
+    return tuple((int(d.target_id), d.encounter.value) for d in problem.duties)
+
+
+def _on_solution_time(cb, tr, res, stats) -> Any:
+    """The course bounds ``cb`` a solve imposed, on the time of its solution: the bounds hold at the state points,
+    placed with the guess's final time T_g (``_duty_bounds``), so the solution (final time T) met the bounds of
+    sample time t at t T / T_g. A warm re-plan that places them with its own guess (the shifted solution) imposes
+    the same bounds where the solution met them (a re-solve from the solution with the samples as they were ended
+    1.0 s worse on head_on, in 11 iterations instead of 2)."""
+    T_g = stats.get("colreg", {}).get("T_guess_s")
+    if cb is None or not T_g or not res.finite:
+        return cb
+    return replace(cb, t_s=np.asarray(cb.t_s, float) * (float(tr.unpack(res.w)["T"]) / float(T_g)))
 
 
 def _converged(res) -> bool:

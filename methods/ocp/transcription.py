@@ -367,10 +367,11 @@ class Transcription:
         return self.info[f"{kind}_solver"]
 
     def solve(self, w0: np.ndarray, P: np.ndarray, b: Bounds, lam_g0: np.ndarray | None = None,
-              lam_x0: np.ndarray | None = None, warm: bool = False, fallback: bool = False) -> NlpResult:
+              lam_x0: np.ndarray | None = None, warm: bool = False, fallback: bool = False,
+              replan: bool = False) -> NlpResult:
         """Run IPOPT from the scaled guess ``w0`` with the parameter vector ``P`` and ``Bounds`` b
-        (``warm``: with the warm-start solver and the multipliers lam_g0, lam_x0; ``fallback``: with the
-        fallback solver)."""
+        (``warm``: with the warm-start solver and the multipliers lam_g0, lam_x0; ``replan``: the same with the
+        re-plan's iteration limit, ``REPLAN``; ``fallback``: with the fallback solver)."""
         lbx, ubx = self.lbx_ubx(b)
         w0 = np.clip(np.asarray(w0, float), lbx, ubx)
         lbg, ubg = self.lbg_ubg(b)
@@ -379,7 +380,8 @@ class Transcription:
             args["lam_g0"] = lam_g0
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
-        solver = self.variant_solver("warm") if warm else self.variant_solver("fallback") if fallback else self.solver
+        kind = "replan" if warm and replan else "warm" if warm else "fallback" if fallback else None
+        solver = self.variant_solver(kind) if kind else self.solver
         start = time.perf_counter()
         error = ""
         try:
@@ -573,7 +575,13 @@ bundled scenarios but can throw a coarse, badly scaled NLP off (measured: shooti
 head_on with the ellipse ended in Restoration_Failed after NaN trial points; with the primal step it
 solves in 30 iterations)."""
 
-SOLVER_VARIANTS: dict[str, dict[str, Any]] = {"warm": WARM_START, "fallback": FALLBACK}
+REPLAN: dict[str, Any] = {**WARM_START, "max_iter": 60}
+"""IPOPT settings of a closed-loop re-plan's first solve from the shifted previous solution (methods/ocp/warm.py):
+the warm start's, at most 60 iterations. A warm start that needs more is not one: on Table 1's and imazu19's loops
+the warm solves that converged took 11-72 iterations (median about 20), those that ended locally infeasible
+101-335 (3-10 s); the loop then solves again from the method's own guess (``workbench.sim.replan``)."""
+
+SOLVER_VARIANTS: dict[str, dict[str, Any]] = {"warm": WARM_START, "fallback": FALLBACK, "replan": REPLAN}
 
 
 def make_solver(nlp: dict, options: dict[str, Any]) -> ca.Function:

@@ -14,7 +14,13 @@ previous solution's remainder. ``shifted_start(details, dt_s)`` turns the previo
   bound multipliers, the collocation / continuity equations' (the costates) and the equal-interval links;
   the zone slots' and cheap rows' multipliers from the nearest old path point (the slots are refilled from the
   guess, nearest targets first, so a slot mostly holds the same target as before; where it does not, the
-  multiplier is only a poorer start); the terminal rows unchanged.
+  multiplier is only a poorer start); the terminal rows unchanged;
+- under the colreg policy, the previous solve's course bounds (the duties along the DP plan it started from,
+  ``duties.dp_course_bounds``) at their times minus ``dt_s``, with the duties they were made for: a re-plan
+  with the same duties keeps the manoeuvre the previous solve kept (its side, its alteration and hold
+  windows) instead of the bounds of a new DP plan, which the shifted solution need not meet (measured on
+  Table 1's closed loop: 20-30 IPOPT iterations a warm re-plan and 6 of 28 locally infeasible with the new
+  DP plan's bounds; docs/decisions.md item 44).
 
 ``_OcpMethod.solve_with_details(problem, start=...)`` takes it: the guess replaces the DP / straight guess
 and, with multipliers of the right sizes, the first IPOPT solve is the warm variant (``SOLVER_VARIANTS``).
@@ -25,6 +31,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from workbench.colreg.planning import CourseBounds
 
 from .transcription import TrajectoryGuess
 
@@ -38,6 +46,10 @@ class WarmStart:
     lam_g: np.ndarray | None = None
     lam_x: np.ndarray | None = None
     source: str = "shifted previous solution"
+    course_bounds: CourseBounds | None = None
+    """The previous solve's course bounds shifted to the new start (None: none were imposed)."""
+    duties: tuple = ()
+    """((target id, encounter value), ...) the course bounds were made for: used only for a problem with these."""
 
 
 def _interp_rows(values: np.ndarray, tau_old: np.ndarray, tau_new: np.ndarray) -> np.ndarray:
@@ -90,7 +102,23 @@ def shifted_start(details, dt_s: float) -> WarmStart | None:
             tau = (np.arange(N - 1) + 1.0) / N
             lam_g[sl] = _interp_rows(rows, tau, old_tau(tau))
     _shift_path(tr, res, lam_g, old_tau)
-    return WarmStart(guess, lam_g, lam_x)
+    cb = getattr(details, "course_bounds", None)
+    return WarmStart(guess, lam_g, lam_x, course_bounds=shift_course_bounds(cb, dt_s) if cb is not None else None,
+                     duties=tuple(getattr(details, "duties", ())))
+
+
+def shift_course_bounds(cb: CourseBounds, dt_s: float) -> CourseBounds | None:
+    """``cb`` seen from ``dt_s`` (s, >= 0) later: the samples from the last one at or before ``dt_s`` on, their times
+    minus ``dt_s`` (the first at 0); None when no sample is left after ``dt_s``."""
+    t = np.asarray(cb.t_s, float) - float(dt_s)
+    if t.size == 0 or t[-1] <= 0.0:
+        return None
+    first = max(int(np.searchsorted(t, 0.0, side="right")) - 1, 0)
+    keep = slice(first, None)
+    t = t[keep].copy()
+    t[0] = max(t[0], 0.0)
+    return CourseBounds(t, cb.dev_lo_rad[keep], cb.dev_hi_rad[keep], cb.hold_speed[keep], cb.side_lo_rad[keep],
+                        cb.side_hi_rad[keep])
 
 
 def _nearest_old_point(tr, old_tau) -> np.ndarray:

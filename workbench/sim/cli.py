@@ -23,7 +23,7 @@ from ..errors import WorkbenchError
 SIM_METHOD_DEFAULTS: dict[str, dict[str, str]] = {"collocation": {"n_intervals": "40"},
                                                   "shooting": {"n_intervals": "40"}}
 """Options the loop gives a method unless ``--set`` says otherwise: the CasADi methods at 40 intervals (a
-48-minute passage: 72 s intervals; a warm re-plan on Table 1 in about 0.1-0.3 s, docs/simulation.md)."""
+48-minute passage: 72 s intervals; a warm re-plan on Table 1 in a median of about 0.35 s, docs/simulation.md)."""
 
 
 class SimulateError(WorkbenchError):
@@ -61,12 +61,20 @@ def _list(text: str, flag: str, known) -> list[str]:
     return list(dict.fromkeys(items))
 
 
-def method_options(methods: list[str], pairs: list[str] | None) -> dict[str, dict]:
+def method_options(methods: list[str], pairs: list[str] | None, budget_s: float | None = None) -> dict[str, dict]:
     """Each method's options: ``SIM_METHOD_DEFAULTS`` updated by ``--set`` (``METHOD.KEY=VALUE``, or ``KEY=VALUE``
-    with one method), checked against the method now."""
+    with one method), checked against the method now. With ``budget_s`` (the re-plan budget, s), a method with IPOPT
+    settings (an ``ipopt`` option) gets ``ipopt.max_wall_time`` = budget_s unless ``--set`` gives one: a solve that
+    runs over the budget is not taken anyway (``replan.ReplanSettings.budget_s``), and without the limit one re-plan
+    ran 21 s (imazu12, collocation, random targets). Each IPOPT call is limited: a re-plan of several calls (a warm
+    start that failed and the cold one after it, refills, repairs) can still exceed the budget, and is not taken."""
     from ..cli import parse_sets
 
     out = {m: dict(SIM_METHOD_DEFAULTS.get(m, {})) for m in methods}
+    if budget_s is not None:
+        for m in methods:
+            if _has_ipopt(m):
+                out[m]["ipopt.max_wall_time"] = repr(float(budget_s))
     for pair in pairs or []:
         name, dot, rest = pair.partition(".")
         if dot and name in methods:
@@ -78,6 +86,16 @@ def method_options(methods: list[str], pairs: list[str] | None) -> dict[str, dic
     for m in methods:
         parse_sets(m, [f"{k}={v}" for k, v in out[m].items()])  # every value checked, defaults included
     return out
+
+
+def _has_ipopt(method: str) -> bool:
+    """Whether the registered method has pass-through IPOPT settings (an ``ipopt`` field)."""
+    import dataclasses
+
+    from ..registry import get_method
+
+    obj = get_method(method)
+    return dataclasses.is_dataclass(obj) and any(f.name == "ipopt" for f in dataclasses.fields(obj))
 
 
 def settings_overrides(args) -> dict:
@@ -102,7 +120,7 @@ def cmd_simulate(args) -> int:
     methods = _list(args.method, "--method", available_methods())
     behaviours = _list(args.behaviour, "--behaviour", (*BEHAVIOURS, "file"))
     seeds = parse_seeds(args.seed)
-    options = method_options(methods, args.set)
+    options = method_options(methods, args.set, args.budget_s)
     from ..cli import _compile
 
     for path, sc in zip(args.scenarios, scenarios, strict=True):
