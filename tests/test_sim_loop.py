@@ -235,3 +235,31 @@ def test_a_reactive_method_decides_again_at_risk_or_not_and_a_planner_only_at_ri
                                     (False, 500.0, [])):  # a planner with no target at risk: no periodic re-plan
         ev = _Events(settings, 926.0)
         assert ev.reasons(t_s, None, [], SimpleNamespace(reactive=reactive, current=None)) == expected
+
+
+
+def test_a_replan_that_breaks_rules_is_taken_only_when_the_current_plan_meets_a_predicted_zone():
+    """Decision 45: an INFEASIBLE re-plan (its own audit finds a rule broken) clear of every predicted zone is not
+    taken over a current plan that is clear too (the ship holds her manoeuvre); it is over one that meets a zone."""
+    from workbench.plan import PlanStatus
+    from workbench.problem import compile_problem
+    from workbench.sim.replan import Replanner
+
+    sc = crossing()
+    route = compile_problem(sc, "ellipse", policy="colreg")
+    rp = Replanner(get_method("dp"), sc, route, "ellipse", "colreg", None)
+    tracks = true_tracks(sc, 0.0)
+    pb = rp.problem(route.x0, tracks)
+    clear = get_method("dp").solve(pb)
+    straight = get_method("straight").solve(pb)  # the exact collision course: through the target's zone
+    assert clear.status is PlanStatus.OPTIMAL and straight.status is not PlanStatus.OPTIMAL
+    breaks_rules = dataclasses.replace(clear, status=PlanStatus.INFEASIBLE)
+    rp.current = clear
+    taken, note = rp._accept(pb, breaks_rules, 0.01, 0.0, route.x0, tracks)
+    assert not taken and "kept" in note
+    rp.current = straight
+    taken, note = rp._accept(pb, breaks_rules, 0.01, 0.0, route.x0, tracks)
+    assert taken and "meets a predicted zone" in note
+    rp.current = None
+    assert rp._accept(pb, breaks_rules, 0.01, 0.0, route.x0, tracks)[0]  # no other plan
+    assert not rp._accept(pb, clear, 99.0, 0.0, route.x0, tracks)[0]  # over the budget: never

@@ -24,10 +24,12 @@ manoeuvring, a predicted zone entry). A reactive method with ``decide(problem_li
 and speed become a straight plan from the own ship that the autopilot follows until the next decision.
 
 A re-plan that fails, raises, gives no trajectory or takes longer than ``budget_s`` keeps the previous plan
-(the event log says which and why). An INFEASIBLE plan is taken when it is clear of every predicted zone (a
-planner under the colreg policy calls a plan infeasible when the COLREG audit of that plan alone, judged as if
-the encounter began at the re-plan, finds a rule broken; the audit of the whole executed track is the judge
-here), or when the current plan meets a predicted zone and the new one is clearer (its smallest margin larger).
+(the event log says which and why). A plan that is not optimal or feasible (a planner under the colreg policy
+calls a plan infeasible when the COLREG audit of that plan alone, judged as if the encounter began at the re-plan,
+finds a rule broken) is taken only when there is no other plan, or when the current plan meets a predicted zone
+and the new one is clearer (its smallest margin larger): otherwise the ship holds the manoeuvre she is on
+(docs/decisions.md item 45; before, such a plan was taken whenever it was clear of every predicted zone, and
+collocation's re-plans took real port turns that way).
 """
 
 from __future__ import annotations
@@ -380,10 +382,6 @@ class Replanner:
             return False, f"over the {self.settings.budget_s:g} s budget ({latency:.2f} s): the current plan is kept"
         if plan_rel.status in OK:
             return True, ""
-        if plan_rel.status is PlanStatus.INFEASIBLE and min_margin(pb, plan_rel, 0.0, self.settings.lookahead_s) >= 0:
-            # clear of every predicted zone; what the method found wanting is the rules on this piece of the
-            # encounter alone, judged as if it began here: the audit of the whole executed track decides
-            return True, "taken: clear of every predicted zone (the method's rule verdict on the re-plan alone follows)"
         if self.current is None:
             return True, "accepted although not optimal: there is no other plan"
         now = self.problem(x, tracks)
