@@ -237,7 +237,6 @@ def test_a_reactive_method_decides_again_at_risk_or_not_and_a_planner_only_at_ri
         assert ev.reasons(t_s, None, [], SimpleNamespace(reactive=reactive, current=None)) == expected
 
 
-
 def test_a_replan_that_breaks_rules_is_taken_only_when_the_current_plan_meets_a_predicted_zone():
     """Decision 45: an INFEASIBLE re-plan (its own audit finds a rule broken) clear of every predicted zone is not
     taken over a current plan that is clear too (the ship holds her manoeuvre); it is over one that meets a zone."""

@@ -218,19 +218,20 @@ class _OcpMethod:
         None; the closed loop (``workbench.sim``) passes it to ``solve_with_details(problem, warm=...)``."""
         return shifted_start(details, dt_s) if details is not None else None
 
-    def _start(self, problem, tr, warm: WarmStart | None, stats: dict[str, Any]) -> tuple[Any, str, Bounds]:
-        """(initial guess, its note, the bounds): the method's own guess or a warm re-plan's (warm.py), and under the
-        colreg policy the duty bounds from the DP plan (duties.py)."""
+    def _start(self, problem, tr, warm: WarmStart | None, stats: dict[str, Any]) -> tuple[Any, str, Bounds, Any]:
+        """(initial guess, its note, the bounds, the course bounds placed: ``_duty_bounds``): the method's own guess or
+        a warm re-plan's (warm.py), and under the colreg policy the duty bounds from the DP plan (duties.py)."""
         if warm is None:
             guess, init_note = self._guess(problem, stats)
         else:  # a warm re-plan (warm.py)
             guess, init_note = warm.guess, ""
             stats.update(init="warm", init_source=warm.source, init_time_s=0.0)
         b = bounds(problem, guess.T_s)
+        placed = None
         if problem.policy is Policy.COLREG:
-            b, duty_note = self._duty_bounds(problem, tr, guess, b, stats, warm)
+            b, duty_note, placed = self._duty_bounds(problem, tr, guess, b, stats, warm)
             init_note = "; ".join(n for n in (init_note, duty_note) if n)
-        return guess, init_note, b
+        return guess, init_note, b, placed
 
     def solve_with_details(self, problem, warm: WarmStart | None = None) -> tuple[Plan, SolveDetails | None]:
         """(plan, the last NLP solve's internals, or None when no NLP was solved), for tests, benchmarks and warm
@@ -250,8 +251,7 @@ class _OcpMethod:
             "solver_built": built, "transcription_build_time_s": tr.build_time_s, "maneuver": problem.maneuver.value,
             "jit": jit_info,
         }
-        guess, init_note, b = self._start(problem, tr, warm, stats)
-        course_bounds = stats.pop("_course_bounds", None)
+        guess, init_note, b, placed = self._start(problem, tr, warm, stats)
         p = global_parameters(problem, self.zones.corner_smoothing_m, guess.T_s, self.zones.lipschitz)
         backoff = np.full(problem.n_targets, float(self.zones.backoff_m))
         q = target_parameters(problem, backoff, self.zones.corner_smoothing_m, ring=has_rings(problem),
@@ -313,7 +313,8 @@ class _OcpMethod:
             msg = f"IPOPT failed ({res.return_status}{': ' + res.error if res.error else ''}); no finite iterate"
             stats["wall_time_s"] = time.perf_counter() - start
             return failed_plan(problem, self.name, msg, ipopt_time, build_time_s=build_time, iterations=iterations,
-                               stats=stats), SolveDetails(tr, res, P, p, assign, course_bounds, duty_key(problem))
+                               stats=stats), SolveDetails(tr, res, P, p, assign, placed[0] if placed else None,
+                                                          duty_key(problem))
         status = plan_status(res.return_status)
         message = status_note(res.return_status)
         if init_note:
@@ -342,8 +343,7 @@ class _OcpMethod:
             plan = self._plan(problem, tr, res, status, ipopt_time, build_time, message, stats, iterations)
         if problem.policy is Policy.COLREG:
             plan = self._colreg_status(problem, plan, start)
-        return plan, SolveDetails(tr, res, P, p, assign, _on_solution_time(course_bounds, tr, res, stats),
-                                  duty_key(problem))
+        return plan, SolveDetails(tr, res, P, p, assign, _on_solution_time(placed, tr, res), duty_key(problem))
 
     # ------------------------------------------------------------------ pieces
     def _guess(self, problem, stats):
@@ -364,10 +364,11 @@ class _OcpMethod:
         stats.update(init="straight", init_time_s=0.0)
         return straight_guess(problem), note
 
-    def _duty_bounds(self, problem, tr, guess, b, stats, warm: WarmStart | None = None) -> tuple[Bounds, str]:
-        """Under the colreg policy with the DP start or a warm start: ``b`` with the duties along the DP plan (of this
-        problem, cached) as per-point bounds (``duties``), and a note for the message when they are not imposed; what
-        was done in stats["colreg"] and the course bounds in stats["_course_bounds"]. A warm start that carries the
+    def _duty_bounds(self, problem, tr, guess, b, stats, warm: WarmStart | None = None) -> tuple[Bounds, str, Any]:
+        """Under the colreg policy with the DP start or a warm start: (``b`` with the duties along the DP plan (of this
+        problem, cached) as per-point bounds (``duties``), a note for the message when they are not imposed, and the
+        ``CourseBounds`` imposed with the final time T_g that placed them at the points, (cb, T_g), or None); what was
+        done in stats["colreg"]. A warm start that carries the
         previous solve's course bounds for the same duties (``warm.shifted_start``) takes those instead of this
         problem's DP plan's: the re-plan keeps the manoeuvre the previous solve kept (docs/decisions.md item 44)."""
         info: dict[str, Any] = {"duties": {str(d.target_id): d.encounter.value for d in problem.duties},
@@ -376,7 +377,7 @@ class _OcpMethod:
         if stats.get("init") not in ("dp", "warm"):
             info["reason"] = "no DP start"
             return b, "the COLREG duties come from the DP plan and are not imposed in the NLP without it (the audit " \
-                      "decides)"
+                      "decides)", None
         if warm is not None and warm.course_bounds is not None and warm.duties == duty_key(problem):
             cb, note, lifted, source = warm.course_bounds, "", 0, "previous solve"
             dp_status = "not solved"
@@ -386,8 +387,7 @@ class _OcpMethod:
             source, dp_status = "DP plan", plan.status.value if plan is not None else "none"
             if cb is None:
                 info["reason"] = note
-                return b, note
-        stats["_course_bounds"] = cb
+                return b, note, None
         T = float(np.clip(guess.T_s, b.T_lb, b.T_ub))
         window = SETTLE_INTERVALS * T / tr.n_intervals
         t_points = tr.tau_points * T
@@ -401,7 +401,7 @@ class _OcpMethod:
             inner = (point_bounds(cb, t_inner, window, tr.n_intervals, tr.inner_tau),
                      np.interp(t_inner, guess.t_s, guess.states[:, 2]))
             info["inner_points"] = int(t_inner.size)
-        return duty_bounds(problem, b, pb, psi_guess, inner), note
+        return duty_bounds(problem, b, pb, psi_guess, inner), note, (cb, T)
 
     def _colreg_status(self, problem, plan: Plan, start: float) -> Plan:
         """Under the colreg policy the COLREG audit has the last word on a plan the NLP and the verifier accepted:
@@ -503,14 +503,16 @@ def duty_key(problem) -> tuple:
     return tuple((int(d.target_id), d.encounter.value) for d in problem.duties)
 
 
-def _on_solution_time(cb, tr, res, stats) -> Any:
-    """The course bounds ``cb`` a solve imposed, on the time of its solution: the bounds hold at the state points,
-    placed with the guess's final time T_g (``_duty_bounds``), so the solution (final time T) met the bounds of
-    sample time t at t T / T_g. A warm re-plan that places them with its own guess (the shifted solution) imposes
-    the same bounds where the solution met them (a re-solve from the solution with the samples as they were ended
-    1.0 s worse on head_on, in 11 iterations instead of 2)."""
-    T_g = stats.get("colreg", {}).get("T_guess_s")
-    if cb is None or not T_g or not res.finite:
+def _on_solution_time(placed, tr, res) -> Any:
+    """The course bounds a solve imposed, ``placed`` = (cb, T_g) of ``_duty_bounds`` or None, on the time of its
+    solution: the bounds hold at the state points, placed with the guess's final time T_g, so the solution (final
+    time T) met the bounds of sample time t at t T / T_g. A warm re-plan that places them with its own guess (the
+    shifted solution) imposes the same bounds where the solution met them (a re-solve from the solution with the
+    samples as they were ended 1.0 s worse on head_on, in 11 iterations instead of 2)."""
+    if placed is None:
+        return None
+    cb, T_g = placed
+    if not res.finite:
         return cb
     return replace(cb, t_s=np.asarray(cb.t_s, float) * (float(tr.unpack(res.w)["T"]) / float(T_g)))
 

@@ -102,9 +102,9 @@ def shifted_start(details, dt_s: float) -> WarmStart | None:
             tau = (np.arange(N - 1) + 1.0) / N
             lam_g[sl] = _interp_rows(rows, tau, old_tau(tau))
     _shift_path(tr, res, lam_g, old_tau)
-    cb = getattr(details, "course_bounds", None)
+    cb = details.course_bounds
     return WarmStart(guess, lam_g, lam_x, course_bounds=shift_course_bounds(cb, dt_s) if cb is not None else None,
-                     duties=tuple(getattr(details, "duties", ())))
+                     duties=details.duties)
 
 
 def shift_course_bounds(cb: CourseBounds, dt_s: float) -> CourseBounds | None:

@@ -92,10 +92,10 @@ def _has_ipopt(method: str) -> bool:
     """Whether the registered method has pass-through IPOPT settings (an ``ipopt`` field)."""
     import dataclasses
 
-    from ..registry import get_method
+    from ..registry import method_class
 
-    obj = get_method(method)
-    return dataclasses.is_dataclass(obj) and any(f.name == "ipopt" for f in dataclasses.fields(obj))
+    cls = method_class(method)
+    return dataclasses.is_dataclass(cls) and any(f.name == "ipopt" for f in dataclasses.fields(cls))
 
 
 def settings_overrides(args) -> dict:
