@@ -39,13 +39,18 @@ def planned(method: str, scenario: str, shape: str = "ellipse", maneuver: str | 
 
 def _verdict(plan, encounter: Encounter):
     v = plan.verification
-    assert plan.status is PlanStatus.FEASIBLE, plan.message
-    assert v.ok, v.summary_lines()
     audit = v.colreg
     (e,) = audit.encounters
     assert e.judged_as is encounter
     other = [f for f in e.findings if not (f.rule == "8" and f.reason.startswith(ACCEPTED))]
     assert not other, [(f.rule, f.reason) for f in other]
+    # under the colreg policy an accepted finding still makes the plan INFEASIBLE under the rules (the audit has the
+    # last word, workbench.colav.rollout_plan); everything else holds
+    if e.findings:
+        assert plan.status is PlanStatus.INFEASIBLE and "infeasible under the rules: rule 8" in plan.message
+    else:
+        assert plan.status is PlanStatus.FEASIBLE, plan.message
+    assert v.safe and v.feasible and v.reaches_stage_line and v.sampling_ok, v.summary_lines()
     assert not e.closer_than_ds
     return e
 

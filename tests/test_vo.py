@@ -141,3 +141,19 @@ def test_course_plus_speed_stays_in_the_control_set():
 def test_passes_check_method_in_circle_shapes():
     """tests/test_method_contract.py runs every planner with ellipse zones; this adds the circle shape."""
     assert len(check_method(VelocityObstacles, shapes=("circle",))) == len(list((ROOT / "scenarios").glob("*.toml")))
+
+
+def test_under_the_colreg_policy_the_audit_has_the_last_word():
+    """A rollout that breaks a rule is INFEASIBLE under the colreg policy, naming the rule (as the DP's and the CasADi
+    methods' plans are), and FEASIBLE under the paper's; a compliant one stays FEASIBLE. imazu01 (head-on): vo alters
+    28.4 deg, short of rule 8's 30 deg; Table 1: compliant."""
+    sc = load_scenario(ROOT / "scenarios" / "imazu" / "imazu01.toml")
+    m = VelocityObstacles()
+    paper = m.solve(compile_problem(sc, "ellipse", policy="paper"))
+    colreg = m.solve(compile_problem(sc, "ellipse", policy="colreg"))
+    assert paper.status.value == "feasible"
+    assert colreg.status.value == "infeasible"
+    assert "infeasible under the rules: rule 8, target 1" in colreg.message
+    assert np.array_equal(paper.x_m, colreg.x_m)  # the same rollout: only the verdict differs
+    table1 = m.solve(compile_problem(load_scenario(ROOT / "scenarios" / "table1.toml"), "ellipse", policy="colreg"))
+    assert table1.status.value == "feasible" and "the COLREG audit finds the plan compliant" in table1.message

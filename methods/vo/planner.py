@@ -77,7 +77,8 @@ class VelocityObstacles:
     obstacle and forbidden half-plane, re-chosen every decision (docs/baselines.md).
 
     Rolls out its decisions on the model with the autopilot; status FEASIBLE when the rollout reaches the
-    stage line (the verifier judges its safety), INFEASIBLE otherwise.
+    stage line (the verifier judges its safety), INFEASIBLE otherwise, and under the colreg policy INFEASIBLE
+    when the COLREG audit finds a rule broken (``workbench.colav.rollout_plan``, docs/decisions.md item 47).
     """
 
     name = "vo"

@@ -11,6 +11,7 @@ time + 600 s (as the tracking loop). The state of the controller carries over fr
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..plan import Plan, PlanStatus, failed_plan, trajectory_plan
+from ..problem import Policy
 from ..tracking.batch import Autopilot, simulate_closed_loop
 from .decision import Decision
 
@@ -103,11 +105,19 @@ def rollout(problem, decide: DecideFn, *, decision_interval_s: float, autopilot:
 def rollout_plan(problem, method: str, run: Rollout, solve_time_s: float, stats: dict | None = None,
                  message: str = "") -> Plan:
     """The rollout as a Plan: FEASIBLE when it reached the stage line (the verifier judges its safety),
-    INFEASIBLE when it did not, FAILED when it has no finite trajectory."""
+    INFEASIBLE when it did not, FAILED when it has no finite trajectory. Under the colreg policy the COLREG audit
+    has the last word, as for the other planners (``colreg.verdict.rules_status``): a rollout with findings is
+    INFEASIBLE under the rules, its message naming each rule, target and reason."""
     if run.states.shape[0] < 2 or not np.all(np.isfinite(run.states)):
         return failed_plan(problem, method, message or "the rollout has no finite trajectory", solve_time_s)
     status = PlanStatus.FEASIBLE if run.reached else PlanStatus.INFEASIBLE
     if not run.reached:
         message = (message + "; " if message else "") + f"stage line not reached by t = {run.states[-1, 5]:.0f} s"
-    return trajectory_plan(problem, method, run.states, run.controls, status, solve_time_s, message=message,
+    plan = trajectory_plan(problem, method, run.states, run.controls, status, solve_time_s, message=message,
                            iterations=run.n_decisions, stats={**run.stats(), **(stats or {})})
+    if status is PlanStatus.FEASIBLE and getattr(problem, "policy", None) is Policy.COLREG:
+        from ..colreg.verdict import rules_status
+
+        status, note = rules_status(plan, problem)
+        plan = dataclasses.replace(plan, status=status, message=f"{plan.message}; {note}" if plan.message else note)
+    return plan

@@ -39,3 +39,17 @@ def judge_plan(plan, problem, params: ColregParams | None = None) -> RulesVerdic
     except AuditError as exc:
         return RulesVerdict(False, (), "", str(exc))
     return RulesVerdict(audit.compliant, tuple(audit.rules_broken), findings_text(audit))
+
+
+def rules_status(plan, problem, params: ColregParams | None = None):
+    """(status, note) of a plan the planner found feasible, judged by the audit (``judge_plan``): the plan's status
+    and "the COLREG audit finds the plan compliant", or INFEASIBLE and "infeasible under the rules: ..." (or "the
+    COLREG audit could not judge the plan: ..."), worded as the DP and the CasADi planners word it."""
+    from ..plan import PlanStatus
+
+    verdict = judge_plan(plan, problem, params)
+    if verdict.compliant:
+        return plan.status, "the COLREG audit finds the plan compliant"
+    if verdict.error:
+        return PlanStatus.INFEASIBLE, f"the COLREG audit could not judge the plan: {verdict.error}"
+    return PlanStatus.INFEASIBLE, f"infeasible under the rules: {verdict.broken}"
