@@ -164,6 +164,34 @@ def test_forbidden_states_of_a_head_on_duty():
     assert bad.tolist() == [False, True, False, True]
 
 
+def test_the_loops_planning_params_begin_the_give_way_stage_a_margin_earlier():
+    """Holding the initial course and speed towards a give-way target becomes forbidden (rule 16, ample time) when
+    the no-action TCPA drops below 10 min under the audit's params, and 60 s earlier (TCPA 11 min) under the closed
+    loop's (``workbench.sim.replan.loop_planning_params``), which a re-plan's problem carries."""
+    import dataclasses
+
+    from workbench.sim.replan import loop_planning_params
+
+    problem = compile_problem(_scenario("crossing_give_way"), "ellipse", policy="colreg")
+    loop = dataclasses.replace(problem, planning_colreg=loop_planning_params(60.0))
+    assert loop_planning_params(60.0).give_way_tcpa_s == 660.0
+    t = np.arange(0.0, 1500.0, 1.0)
+    c0, v = problem.course0_rad, np.full(t.size, problem.speed0_ms)
+    x, y = v * t * np.sin(c0), v * t * np.cos(c0)
+    psi = np.full(t.size, c0)
+
+    def first_forbidden(pb):
+        bad = forbidden_states(pb, pb.duties, t, x, y, psi, v)
+        assert bad.any()
+        return float(t[np.argmax(bad)])
+
+    tg = problem.targets[0]
+    rvx, rvy = tg.vx_ms - v[0] * np.sin(c0), tg.vy_ms - v[0] * np.cos(c0)
+    tcpa0 = -((tg.x0_m * rvx) + (tg.y0_m * rvy)) / (rvx**2 + rvy**2)  # no-action TCPA at t = 0
+    assert first_forbidden(problem) == pytest.approx(tcpa0 - 600.0, abs=1.0)
+    assert first_forbidden(loop) == pytest.approx(tcpa0 - 660.0, abs=1.0)
+
+
 # ------------------------------------------------------------------ robust to ARPA errors
 def test_growth_formula_matches_the_error_model():
     """r_j(t) = k sqrt(p^2 + q^2 t^2) with p, q from the A.823 bounds (sigma = bound / 1.96), k = sqrt(-2 ln 0.05);

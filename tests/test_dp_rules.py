@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -53,6 +54,19 @@ def test_compiled_rules_equal_forbidden_states(name):
         if keep == PRIORITY:
             assert ref.any() and not ref.all()  # the states test both verdicts
         np.testing.assert_array_equal(got, ref, err_msg=f"{name} keep={[r.value for r in keep]}")
+
+
+def test_compiled_rules_read_the_problems_planning_params():
+    """A problem with its own planning ColregParams (the closed loop's, give-way stage 60 s earlier): the compiled
+    mask equals forbidden_states with them, and differs from the audit's defaults somewhere."""
+    from workbench.sim.replan import loop_planning_params
+
+    base = compile_problem(load_scenario(ROOT / "scenarios" / "imazu/imazu05.toml"), "ellipse", policy="colreg")
+    problem = replace(base, planning_colreg=loop_planning_params(60.0))
+    state, onset = _states(problem, n=20000, seed=3)
+    ref = forbidden_states(problem, problem.duties, *state, onset=onset)
+    np.testing.assert_array_equal(CompiledRules(problem, PRIORITY).forbidden(*state, onset), ref)
+    assert (ref != forbidden_states(base, base.duties, *state, onset=onset)).any()
 
 
 @pytest.mark.parametrize("name", ["table1", "table1_restricted", "imazu/imazu12"])

@@ -262,3 +262,24 @@ def test_a_replan_that_breaks_rules_is_taken_only_when_the_current_plan_meets_a_
     rp.current = None
     assert rp._accept(pb, breaks_rules, 0.01, 0.0, route.x0, tracks)[0]  # no other plan
     assert not rp._accept(pb, clear, 99.0, 0.0, route.x0, tracks)[0]  # over the budget: never
+
+
+def test_a_replans_problem_plans_the_give_way_stage_a_margin_early():
+    """Decision 48: under the colreg policy a re-plan's problem carries the loop's planning params (give-way stage
+    ``ReplanSettings.ample_margin_s`` = 60 s before the audit's), none with a margin of 0 or under the paper's
+    policy; the audit's defaults are untouched."""
+    from workbench.colreg import ColregParams
+    from workbench.problem import compile_problem
+    from workbench.sim.replan import Replanner, ReplanSettings
+
+    sc = crossing()
+    tracks = true_tracks(sc, 0.0)
+    for policy, margin, expect in (("colreg", 60.0, 660.0), ("colreg", 0.0, None), ("paper", 60.0, None)):
+        route = compile_problem(sc, "ellipse", policy=policy)
+        rp = Replanner(get_method("dp"), sc, route, "ellipse", policy, None, ReplanSettings(ample_margin_s=margin))
+        pb = rp.problem(route.x0, tracks)
+        got = pb.planning_colreg.give_way_tcpa_s if pb.planning_colreg is not None else None
+        assert got == expect, (policy, margin)
+    assert ColregParams().give_way_tcpa_s == 600.0
+    with pytest.raises(ValueError, match="ample_margin_s"):
+        ReplanSettings(ample_margin_s=-1.0)

@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
@@ -189,6 +190,10 @@ class Problem:
     """How the zones allow for ARPA errors (``workbench.robust``); ``growth`` holds the growth under ``a823``."""
     growth: ZoneGrowth | None = None
     """None, or the term c_j(t) each target's risk scale gains (``workbench.robust.ZoneGrowth``)."""
+    planning_colreg: Any = None
+    """None, or the ``workbench.colreg.ColregParams`` the planners' COLREG restrictions use instead of the audit's
+    (``colreg.planning.planning_params``): the closed loop plans its give-way action a margin before the audit's
+    stage (``workbench.sim.replan.ReplanSettings.ample_margin_s``). The audit always judges with its own."""
 
     def __post_init__(self) -> None:
         if math.isnan(self.speed_min_ms):

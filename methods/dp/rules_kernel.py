@@ -184,9 +184,9 @@ class CompiledRules:
     restrictions."""
 
     def __init__(self, problem, keep, params=None):
-        from workbench.colreg.audit import DEFAULT_PARAMS
+        from workbench.colreg.planning import planning_params
 
-        self.problem, self.params = problem, params or DEFAULT_PARAMS
+        self.problem, self.params = problem, params or planning_params(problem)
         p = self.params
         self.keep_bits = sum(KEEP_BITS[r] for r in keep)
         a = problem.target_arrays()

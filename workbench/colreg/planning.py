@@ -235,7 +235,13 @@ def restricted_sides(rel, psi, params) -> tuple[np.ndarray, np.ndarray]:
     return no_port, side & (beta < 180.0)
 
 
-def forbidden_states(problem, duty_set, t, x, y, psi, v, params: ColregParams = DEFAULT_PARAMS,
+def planning_params(problem) -> ColregParams:
+    """The ``ColregParams`` a planner's restrictions use for ``problem``: its ``planning_colreg`` if it has one (the
+    closed loop's), else the audit's defaults."""
+    return getattr(problem, "planning_colreg", None) or DEFAULT_PARAMS
+
+
+def forbidden_states(problem, duty_set, t, x, y, psi, v, params: ColregParams | None = None,
                      keep: tuple[Restriction, ...] = PRIORITY, onset=None) -> np.ndarray:
     """Boolean array (broadcast shape of the states): which own-ship states (time t s, position x, y m, course psi
     rad, speed v m/s) the rules forbid while a duty holds (see the module docstring). ``keep``: the restrictions
@@ -246,7 +252,8 @@ def forbidden_states(problem, duty_set, t, x, y, psi, v, params: ColregParams = 
 
     Only the states some restriction could forbid by their own course and speed (a turn to a side, a hold past
     the give-way stage, a change from a held course, a small or unapparent alteration) are related to the
-    targets: the others are allowed whatever the traffic."""
+    targets: the others are allowed whatever the traffic. ``params``: default ``planning_params(problem)``."""
+    params = params or planning_params(problem)
     t, x, y, psi, v = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (t, x, y, psi, v)))
     shape = t.shape
     bad = np.zeros(t.size, dtype=bool)
@@ -345,14 +352,16 @@ class CourseBounds:
     +inf."""
 
 
-def course_bounds(problem, plan, params: ColregParams = DEFAULT_PARAMS) -> CourseBounds:
+def course_bounds(problem, plan, params: ColregParams | None = None) -> CourseBounds:
     """The duties along ``plan`` (a plan that keeps them, e.g. the DP's under the colreg policy) as bounds: while a
     duty holds at a sample, no deviation to a side a duty forbids; where the plan holds an alteration of at least
     ``apparent_course_deg``, at least that much to the same side; where it holds its initial course and speed
     (before acting, or standing on), that course and speed (within the deadbands). Between (the plan's turns) only
     the side bounds apply. So a smooth planner started from the plan keeps its manoeuvre's shape: the same side,
     the same stand-on and alteration windows, nothing small. ``side_lo_rad`` and ``side_hi_rad`` hold the side bounds
-    alone (what is left where a planner relaxes the others, e.g. at the plan's turns)."""
+    alone (what is left where a planner relaxes the others, e.g. at the plan's turns). ``params``: default
+    ``planning_params(problem)``."""
+    params = params or planning_params(problem)
     t, x, y, psi, v = plan.t_s, plan.x_m, plan.y_m, plan.psi_rad, plan.v_m_s
     n = t.size
     lo, hi = np.full(n, -np.inf), np.full(n, np.inf)

@@ -3,7 +3,7 @@
     workbench simulate SCENARIO... --method dp[,collocation] --policy colreg --behaviour colreg[,cv,random|file]
                        --seed 1[-5|,7] --out DIR [--force|--resume] [--jobs N] [--scheduler ADDRESS|local]
                        [--set [METHOD.]KEY=VALUE] [--replan-every S] [--scan-s S] [--acquisition-s S] [--budget-s S]
-                       [--shape SHAPE] [--maneuver M] [--no-animation] [--title T] [--quiet]
+                       [--ample-margin-s S] [--shape SHAPE] [--maneuver M] [--no-animation] [--title T] [--quiet]
 
 One scenario, method, behaviour and seed: the run's files (``workbench.sim.outputs``). More than one: a suite on
 the studies' executor with its summary report (``workbench.sim.suite``). Every number's range is checked by the
@@ -100,7 +100,8 @@ def _has_ipopt(method: str) -> bool:
 
 def settings_overrides(args) -> dict:
     """The ``SimSettings`` overrides of the command line (a JSON-safe nested dict, ``suite.settings_from_dict``)."""
-    out: dict = {"replan": {"replan_every_s": args.replan_every, "budget_s": args.budget_s},
+    out: dict = {"replan": {"replan_every_s": args.replan_every, "budget_s": args.budget_s,
+                            "ample_margin_s": args.ample_margin_s},
                  "radar": {"scan_period_s": args.scan_s}, "tracker": {"acquisition_s": args.acquisition_s},
                  "shape": args.shape}
     return out
@@ -220,6 +221,9 @@ def add_parser(subparsers) -> None:
                    help="tracking time before a target is given to the planner, in [0, 600] s (default 60)")
     p.add_argument("--budget-s", type=number(0, 600, lo_open=True, unit="s"), default=10.0, metavar="S",
                    help="a re-plan slower than this keeps the previous plan, in (0, 600] s (default 10)")
+    p.add_argument("--ample-margin-s", type=number(0, 600, unit="s"), default=60.0, metavar="S",
+                   help="colreg policy: the re-plans begin give-way action this long before the audit's stage "
+                        "(rules 8(a), 16), in [0, 600] s (default 60; 0: at the audit's stage)")
     p.add_argument("--no-animation", action="store_true", help="one run: skip the HTML animation and the GIF")
     p.add_argument("--suite", action="store_true", help="write a suite report even for a single run")
     p.add_argument("--jobs", type=jobs_type(), default=None,

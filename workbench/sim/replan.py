@@ -44,9 +44,10 @@ from typing import Any
 import numpy as np
 
 from .. import units
+from ..colreg import ColregParams
 from ..errors import ScenarioError
 from ..plan import Plan, PlanStatus, trajectory_plan
-from ..problem import Problem, compile_problem
+from ..problem import Policy, Problem, compile_problem
 from ..scenario import OwnShip, Planning, Scenario, Target
 from .tracker import TrackEstimate
 
@@ -78,7 +79,17 @@ class ReplanSettings:
     velocity error moves her predicted position by more than a zone's size, so an entry predicted that far is
     noise more often than not)."""
 
+    ample_margin_s: float = 60.0
+    """Under the colreg policy the re-plans' give-way stage begins this much (s) before the audit's
+    (``loop_planning_params``): the audit judges the executed track, whose onset lags the plan's turn by the
+    steering and the autopilot, and the true targets, whose TCPA the tracks misjudge by seconds to tens of seconds. A
+    plan that turns exactly at the audit's stage is then late by a few seconds about half the time
+    (docs/decisions.md item 48). 0: the audit's stage."""
+
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.ample_margin_s) and self.ample_margin_s >= 0):
+            raise ValueError("ReplanSettings.ample_margin_s: must be a finite number >= 0, not "
+                             f"{self.ample_margin_s!r}")
         for name in ("replan_every_s", "budget_s", "max_commit_s", "lookahead_s", "risk_ds"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -148,6 +159,15 @@ def predicted(tracks: list[TrackEstimate], t_s: float) -> list[TrackEstimate]:
     """The tracks moved on at constant velocity to t_s (covariances as they are: for the problem only)."""
     return [dataclasses.replace(tr, t_s=t_s, x_m=tr.x_m + tr.vx_ms * (t_s - tr.t_s),
                                 y_m=tr.y_m + tr.vy_ms * (t_s - tr.t_s)) for tr in tracks]
+
+
+def loop_planning_params(margin_s: float) -> ColregParams:
+    """The audit's ``ColregParams`` with the give-way stage (rules 8(a), 16) moved margin_s (s) earlier: TCPA
+    ``give_way_tcpa_s`` + margin_s and the range ``give_way_range_ds`` scaled by the same factor."""
+    p = ColregParams()
+    f = (p.give_way_tcpa_s + margin_s) / p.give_way_tcpa_s
+    return dataclasses.replace(p, give_way_tcpa_s=p.give_way_tcpa_s + margin_s,
+                               give_way_range_ds=p.give_way_range_ds * f)
 
 
 def latch_duties(problem: Problem, latched: dict) -> Problem:
@@ -295,7 +315,12 @@ class Replanner:
         """``problem_from_tracks`` with this re-planner's scenario, shape, policy, manoeuvre and scale, and the
         latched duties (``latch_duties``)."""
         pb = problem_from_tracks(self.scenario, own_state, tracks, self.shape, self.policy, self.maneuver, self.scale)
-        return latch_duties(pb, self.duties) if pb is not None else None
+        if pb is None:
+            return None
+        pb = latch_duties(pb, self.duties)
+        if pb.policy is Policy.COLREG and self.settings.ample_margin_s > 0:
+            pb = dataclasses.replace(pb, planning_colreg=loop_planning_params(self.settings.ample_margin_s))
+        return pb
 
     def replan(self, t_s: float, own_state, tracks: list[TrackEstimate], reason: str) -> ReplanResult:
         """Re-plan at t_s from own_state (6,) with the acquired ``tracks`` (at t_s)."""
