@@ -196,9 +196,12 @@ def main() -> int:
     return 1 if failures else 0
 
 
-BULK = ("comparison.json", "samples.csv")
+BULK = ("comparison.json", "samples.csv", "study.json")
 """Besides runs/, what the committed reports leave out: a comparison's run counts (which change with --jobs and
---resume) and a Monte Carlo study's per-sample table (1,000 rows the command regenerates; summary.csv stays)."""
+--resume), a Monte Carlo study's per-sample table (1,000 rows the command regenerates; summary.csv stays) and a
+study's metadata (its command, settings, run counts and wall time: COMMAND determines them and report.md shows
+them). The last keeps `git ls-files reports` under decision 41's 150 with the five-seed suite; ``--force`` still
+replaces a pruned study (its results.csv or summary.csv marks it, ``studies.executor.prepare_output``)."""
 
 
 def _prune(folder: Path, command: str) -> None:

@@ -32,7 +32,7 @@ def prepare_output(out_dir: str | Path, force: bool = False, resume: bool = Fals
     a directory that looks like a study (it has ``study.json``, ``results.csv`` or ``runs/``), never any other.
     """
     out = Path(out_dir)
-    if force and (out / "study.json").is_file():  # a finished study whose runs/ was pruned (committed reports)
+    if force and _finished(out):  # a finished study whose runs/ was pruned (committed reports)
         (out / RUNS).mkdir(exist_ok=True)
     try:
         return _prepare_comparison_output(out_dir, force=force, resume=resume)
@@ -45,12 +45,18 @@ def check_output(out_dir: str | Path, force: bool = False, resume: bool = False)
     from ..compare import check_output as _check_comparison_output
 
     out = Path(out_dir)
-    if force and (out / "study.json").is_file():
+    if force and _finished(out):
         return out  # a finished study (perhaps with runs/ pruned): --force replaces it
     try:
         return _check_comparison_output(out_dir, force=force, resume=resume)
     except CompareError as exc:
         raise StudyError(str(exc).replace("comparison", "study")) from None
+
+
+def _finished(out: Path) -> bool:
+    """Whether ``out`` holds a finished study: its study.json, or a Monte Carlo study's summary.csv (the committed
+    reports keep the summary and leave study.json out, ``scripts/make_reports.py``)."""
+    return (out / "study.json").is_file() or (out / "summary.csv").is_file()
 
 
 def _record_path(out: Path, key: str) -> Path:
