@@ -157,6 +157,11 @@ def test_prepare_output_refuses_to_overwrite(tmp_path):
     pruned.mkdir()
     (pruned / "study.json").write_text("{}", encoding="utf-8")
     assert ex.prepare_output(pruned, force=True) == pruned and not (pruned / "study.json").exists()
+    mc = tmp_path / "committed_mc"  # a committed Monte Carlo report: summary.csv, no study.json (decision 49)
+    mc.mkdir()
+    (mc / "summary.csv").write_text("method\n", encoding="utf-8")
+    assert ex.check_output(mc, force=True) == mc
+    assert ex.prepare_output(mc, force=True) == mc and not (mc / "summary.csv").exists()
 
 
 def test_cli_sensitivity_writes_table_and_report(tmp_path, capsys):
