@@ -15,11 +15,12 @@ re-plans (evenly spread over the run), in this process and alternating:
 - **cold**: the same problem solved as a first plan is, twice:
   - reusing nothing (the comparison issue 17 asks for): the DP after its ``move_table`` / ``layout`` /
     ``turn_profile`` caches are cleared, with the disk cache of move tables out of use (it simulates them again);
-    the CasADi methods with a new, empty cache folder (``WORKBENCH_CACHE_DIR``: the zone constraint's C library
-    is generated and compiled again, and the DP of their initial guess builds its tables) and the transcription
-    and DP caches cleared (the NLP and the IPOPT solver built again);
-  - with the per-machine disk caches (a new process on a machine where they were made before, decisions 26 and
-    40): the DP's move tables read from disk; the CasADi methods' compiled library loaded, the NLP built again,
+    the CasADi methods with a new, empty cache folder (``WORKBENCH_CACHE_DIR``: their C libraries are generated
+    and compiled again: collocation's whole NLP under the loop's ``jit="nlp"``, about 15 s, and the zone
+    constraint's; the DP of their initial guess builds its tables) and the transcription and DP caches cleared
+    (the NLP and the IPOPT solver built again);
+  - with the per-machine disk caches (a new process on a machine where they were made before, decisions 26, 40
+    and 50): the DP's move tables read from disk; the CasADi methods' compiled libraries loaded, the NLP built again,
     the DP guess with its move tables read from disk.
 
 It prints the medians (and the loop's own latencies: problem from the tracks + solve + splice), both ratios, and

@@ -12,7 +12,9 @@ What is checked (each test names its case):
   then reused (the compile counter, not the wall time); a truncated, altered or manifest-less library is
   rebuilt, never loaded; a group/other-writable library file is refused; two processes that need the same
   library at once compile it once (the lock);
-- through the planner: ``jit="on"`` and ``"off"`` give the same plan (iterations equal, J within 1e-9 s);
+- through the planner: ``jit="on"``, ``"off"`` and ``"nlp"`` (the whole NLP compiled) give the same plan
+  (iterations equal, J within 1e-9 s); ``"nlp"`` compiles once and loads from the disk cache after, and takes the
+  zone library's route, once per structure and with a warning, when the NLP does not compile;
   an unusable cache with ``jit="auto"`` interprets with a warning, with ``jit="on"`` gives a FAILED plan
   naming the folder;
 - ``workbench plan --method collocation`` with ``TMPDIR`` containing a space, ``;`` and ``touch PWNED``
@@ -294,6 +296,52 @@ def test_jit_on_and_off_give_the_same_plan(cache_root, make_problem):
     assert on.stats["jit"]["route"] == "compiled" and off.stats["jit"]["route"] == "interpreted"
     assert on.status is off.status is PlanStatus.OPTIMAL and on.iterations == off.iterations
     assert on.J_s == pytest.approx(off.J_s, abs=1e-9)  # same operations compiled: the same iterates
+
+
+@needs_cc
+def test_jit_nlp_compiles_the_whole_nlp_once_and_gives_the_plan_of_auto(cache_root, make_problem):
+    """The whole NLP compiled (jit="nlp") evaluates the same operations as the zone library route: the same
+    iterations and J within 1e-9 s (measured: equal states at 12 intervals on Table 1); a second planner of the same
+    structure in the process reuses the built solver, and after the transcription cache is cleared (a new process)
+    the library comes from the disk cache: generated and loaded, not compiled."""
+    problem = make_problem(targets=ONE_TARGET, shape="ellipse")
+    auto = Collocation.with_options(n_intervals=10, init="straight", jit="auto").solve(problem)
+    before = jit.COMPILES
+    nlp = Collocation.with_options(n_intervals=10, init="straight", jit="nlp").solve(problem)
+    assert jit.COMPILES == before + 1
+    record = nlp.stats["jit"]
+    assert record["route"] == "nlp" and record["compiled_now"] and record["library"].startswith(str(cache_root))
+    assert nlp.status is auto.status is PlanStatus.OPTIMAL and nlp.iterations == auto.iterations
+    assert nlp.J_s == pytest.approx(auto.J_s, abs=1e-9)
+    again = Collocation.with_options(n_intervals=10, init="straight", jit="nlp").solve(problem)
+    assert not again.stats["solver_built"] and not again.stats["jit"]["compiled_now"]
+    transcription.clear_cache()
+    loaded = Collocation.with_options(n_intervals=10, init="straight", jit="nlp").solve(problem)
+    assert jit.COMPILES == before + 1 and loaded.stats["jit"]["library"] == record["library"]
+    assert loaded.J_s == nlp.J_s
+
+
+@needs_cc
+def test_jit_nlp_takes_the_zone_library_route_when_the_nlp_does_not_compile(cache_root, make_problem, monkeypatch,
+                                                                             caplog):
+    from methods.ocp import planner
+
+    monkeypatch.setattr(planner, "_NLP_FAILED", {})
+    real = jit.library
+
+    def no_nlp(source, label="zone constraints"):
+        if "NLP" in label:
+            raise jit.JitError("cc failed (exit 1): simulated")
+        return real(source, label)
+
+    monkeypatch.setattr(jit, "library", no_nlp)
+    problem = make_problem(targets=ONE_TARGET, shape="ellipse")
+    with caplog.at_level(logging.WARNING, logger="workbench"):
+        plan = Collocation.with_options(n_intervals=10, init="straight", jit="nlp").solve(problem)
+    assert plan.status is PlanStatus.OPTIMAL
+    assert plan.stats["jit"]["route"] == "compiled" and "simulated" in plan.stats["jit"]["nlp_fallback"]
+    assert "could not compile the collocation NLP" in caplog.text
+    assert len(planner._NLP_FAILED) == 1  # not tried again for this structure in this process
 
 
 SCENARIO_ONE_TARGET = """\

@@ -32,6 +32,7 @@ from methods.ocp.ship_ocp import (
     global_parameters,
     has_rings,
     ship_model,
+    ship_model_key,
     target_parameters,
     tidx,
     zone_extent_m,
@@ -59,6 +60,18 @@ def _problem(stem: str, policy: str = "colreg", shape: str = "ellipse"):
 
 
 # ------------------------------------------------------------------------------------------ the ring in the NLP
+@pytest.mark.parametrize("args", [(1, False, 3, 4, "off", False, False, False),
+                                  (3, True, 1, 0, "off", True, True, False),
+                                  (2, False, 3, 4, "off", False, True, True),
+                                  (5, False, 3, 4, "off", False, True, False)])
+def test_ship_model_key_is_the_built_models_key(args):
+    # the jit="nlp" route looks its cached NLP up by this key without building the model
+    problem = _problem("head_on", "colreg", "ellipse")
+    n, final, slots, rest, mode, ring, rows, grow = args
+    built = ship_model(n, problem.scale, final, slots, rest, mode, ring=ring, course_rows=rows, grow=grow)
+    assert ship_model_key(n, problem.scale, final, slots, rest, mode, ring, rows, grow) == built.key
+
+
 def _slot_values(problem, ring: bool, states: np.ndarray, j: int, backoff: float = 5.0) -> np.ndarray:
     """The slot constraint c of target j at own-ship states (n, 6), interpreted."""
     model = ship_model(problem.n_targets, problem.scale, n_slots=1, n_rest=0, jit="off", ring=ring)

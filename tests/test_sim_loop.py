@@ -283,3 +283,39 @@ def test_a_replans_problem_plans_the_give_way_stage_a_margin_early():
     assert ColregParams().give_way_tcpa_s == 600.0
     with pytest.raises(ValueError, match="ample_margin_s"):
         ReplanSettings(ample_margin_s=-1.0)
+
+
+class _SlowFirstBuild:
+    """The DP, but each solve takes ``wall_s`` of wall time, ``build_s`` of it reported as a one-off build."""
+
+    name = "dp"
+
+    def __init__(self, wall_s: float, build_s: float):
+        self.dp, self.wall_s, self.build_s = get_method("dp"), wall_s, build_s
+
+    def solve(self, problem):
+        import time
+
+        start = time.perf_counter()
+        plan = self.dp.solve(problem)
+        time.sleep(max(0.0, self.wall_s - (time.perf_counter() - start)))
+        return dataclasses.replace(plan, build_time_s=self.build_s)
+
+
+def test_a_one_off_build_does_not_count_against_the_replan_budget():
+    """Decision 50: a re-plan whose wall time is over the budget only by the structure's one-off build (the plan's
+    build_time_s: an NLP compiled for a new target count) is taken, and the log says so; over it by its solve, it is
+    not. Wall times 0.6 s against a 0.3 s budget: margins of 0.3 s either way, far above the DP's solve (~0.02 s)."""
+    from workbench.problem import compile_problem
+    from workbench.sim.replan import Replanner, ReplanSettings
+
+    sc = crossing()
+    route = compile_problem(sc, "ellipse", policy="colreg")
+    tracks = true_tracks(sc, 0.0)
+    for build_s, taken in ((0.5, True), (0.0, False)):
+        rp = Replanner(_SlowFirstBuild(0.6, build_s), sc, route, "ellipse", "colreg", None,
+                       ReplanSettings(budget_s=0.3))
+        out = rp.replan(0.0, route.x0, tracks, "periodic")
+        assert out.latency_s >= 0.6 and out.accepted is taken, out.message
+        assert ("one-off build, not counted" in out.message) is taken
+        assert ("over the 0.3 s budget" in out.message) is not taken

@@ -113,7 +113,7 @@ def test_the_loop_limits_ipopt_to_the_replan_budget_unless_set():
 
     out = method_options(["dp", "collocation", "shooting"], None, 10.0)
     assert out["dp"] == {}  # no IPOPT: nothing added
-    assert out["collocation"] == {"n_intervals": "40", "ipopt.max_wall_time": "10.0"}
+    assert out["collocation"] == {"n_intervals": "40", "jit": "nlp", "ipopt.max_wall_time": "10.0"}
     assert out["shooting"]["ipopt.max_wall_time"] == "10.0"
     assert method_options(["collocation"], ["ipopt.max_wall_time=3"], 10.0)["collocation"]["ipopt.max_wall_time"] == "3"
     assert "ipopt.max_wall_time" not in method_options(["collocation"], None)["collocation"]

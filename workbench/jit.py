@@ -14,7 +14,9 @@ transcription or the target count (scenario data are parameters), so one library
 both planners: about 2-3 s of ``gcc -O1`` once per machine (and per change of the zone code, the risk
 network's weights or CasADi). Measured alternatives (docs/decisions.md item 26): the whole NLP generated
 and loaded with ``nlpsol(name, "ipopt", "lib.so")`` evaluates 2-3x faster but takes 15-20 s of compilation
-per collocation structure and minutes per shooting structure.
+per collocation structure and minutes per shooting structure. ``compiled_nlp(nlp, solver)`` is that alternative for
+one NLP, for a caller that solves one structure many times: the CasADi planners' ``jit="nlp"``, which the closed
+loop uses (docs/decisions.md item 50).
 
 Cache entry. The key is the sha256 of the generated C source, the CasADi version, the compiler's path and
 ``--version`` line, ``FLAGS`` and ``FORMAT``. The library ``<key>.so`` is compiled in a private build
@@ -65,7 +67,8 @@ KIND = "casadi"
 """The cache sub-folder (``workbench.cache.cache_dir(KIND)``)."""
 BUILD_PREFIX = "build-"
 MAX_ENTRIES = 24
-"""Most compiled libraries kept in the cache (about 0.3 MB each; least recently used removed first)."""
+"""Most compiled libraries kept in the cache (least recently used removed first): the zone constraint's about
+0.3 MB, a whole NLP's (``compiled_nlp``) about 3 MB at 40 collocation intervals."""
 COMPILE_TIMEOUT_S = 600.0
 """A compilation still running after this long is stopped (and the constraint interpreted or refused)."""
 DEFAULT_RATE_BPS = 0.2e6
@@ -161,6 +164,49 @@ def compiled_or_interpreted(f: ca.Function, mode: str, key: tuple, label: str = 
         _WARNED.add(reason)
         LOG.warning("could not compile the %s (%s); interpreting them instead (slower)", label, reason)
     return f, dict(interpreted, fallback=reason)
+
+
+NLP_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_grad")
+"""The functions of an IPOPT ``nlpsol`` that ``generate_nlp`` puts in the library beside ``nlp`` itself: objective,
+constraints, objective gradient, constraint Jacobian, Lagrangian Hessian, and the gradient of the Lagrangian
+(IPOPT's final multipliers)."""
+
+
+def generate_nlp(nlp: dict, solver: ca.Function) -> str:
+    """C source of the NLP ``nlp`` ({"x", "p", "f", "g"}) as ``casadi.nlpsol(name, "ipopt", library)`` loads it:
+    the function ``nlp`` (x, p) -> (f, g) and ``solver``'s derivative functions (NLP_FUNCTIONS; ``solver`` an IPOPT
+    nlpsol of ``nlp``, whose functions were built with it). The same NLP gives the same source (the cache key)."""
+    cg = ca.CodeGenerator("nlp.c", CODEGEN_OPTIONS)
+    cg.add(ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"]))
+    for name in NLP_FUNCTIONS:
+        if solver.has_function(name):
+            cg.add(solver.get_function(name))
+    return cg.dump()
+
+
+def compiled_nlp(nlp: dict, solver: ca.Function, label: str = "NLP") -> tuple[str, dict[str, Any]]:
+    """The compiled library of ``nlp`` (``generate_nlp``) from the cache, compiling it if it is missing or damaged,
+    checked to load as an IPOPT nlpsol. Returns (library path, record: route "nlp", library, compiled_now,
+    compile_time_s, time_s: generation, checks, compilation and the load check). Not memoised: a caller keeps
+    what it builds (the planners' transcription cache). Raises ``JitError`` or ``workbench.errors.CacheError``."""
+    if compiler() is None:
+        raise JitError("no C compiler (cc, gcc or clang) on PATH")
+    start = time.perf_counter()
+    source = generate_nlp(nlp, solver)
+    lib, built = library(source, label)
+    try:
+        ca.nlpsol("nlp_check", "ipopt", str(lib), {"print_time": False})
+    except RuntimeError as exc:  # passed its checksum but does not load: once more
+        LOG.warning("the cached library %s does not load (%s); compiling it again", lib, _last_line(exc))
+        _discard(lib)
+        lib, built = library(source, label)
+        try:
+            ca.nlpsol("nlp_check", "ipopt", str(lib), {"print_time": False})
+        except RuntimeError as exc2:
+            raise JitError(f"the compiled library {lib} does not load: {_last_line(exc2)}") from None
+    return str(lib), {"route": "nlp", "library": str(lib), "compiled_now": built,
+                      "compile_time_s": _LAST_COMPILE_S if built else 0.0,
+                      "time_s": round(time.perf_counter() - start, 3)}
 
 
 def generate(f: ca.Function) -> str:

@@ -11,7 +11,7 @@ import numpy as np
 
 from workbench import units
 from workbench.colreg.planning import PRIORITY
-from workbench.colreg.verdict import judge_plan
+from workbench.colreg.verdict import judge_plan, verdict_status
 from workbench.options import Settings, configure, opt
 from workbench.plan import Plan, PlanStatus, trajectory_plan
 from workbench.problem import Maneuver
@@ -246,12 +246,10 @@ class DynamicProgramming:
                                0.0)
         # judged from the state the lattice starts in (a start off the route snaps to a lattice heading and level)
         verdict = judge_plan(plan, replace(problem, x0=states[0].copy()))
+        status, note = verdict_status(verdict, status)
         if verdict.compliant:
-            return status, msg + "; the COLREG audit finds the plan compliant all the same", "compliant"
-        if verdict.error:
-            return (PlanStatus.INFEASIBLE, msg + f"; the COLREG audit could not judge the plan: {verdict.error}",
-                    "unjudged")
-        return PlanStatus.INFEASIBLE, msg + f"; infeasible under the rules: {verdict.broken}", "broken"
+            return status, f"{msg}; {note} all the same", "compliant"
+        return status, f"{msg}; {note}", "unjudged" if verdict.error else "broken"
 
     def _search_and_repair(self, problem, grid, table, lay, checker, fine, totals, cache, mask) -> _Outcome:
         """Branch and bound, then the fine re-check of the chosen path and its repairs (see the class doc)."""

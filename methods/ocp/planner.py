@@ -33,7 +33,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from workbench.colreg.verdict import RulesVerdict, judge_plan
+from workbench.colreg.verdict import RulesVerdict, judge_plan, verdict_status
+from workbench.errors import CacheError
+from workbench.jit import LOG as JIT_LOG
+from workbench.jit import JitError, compiled_nlp
 from workbench.jit import available as jit_available
 from workbench.model import simulate
 from workbench.options import OptionError, Settings, check_value, configure, opt
@@ -46,7 +49,15 @@ from .certificate import active_path_times, hamiltonian
 from .collocation import SCHEMES, build_collocation
 from .duties import SETTLE_INTERVALS, dp_course_bounds, duty_bounds, point_bounds
 from .guess import dp_guess, dp_plan, straight_guess
-from .ship_ocp import ball_parameters, bounds, global_parameters, has_rings, ship_model, target_parameters
+from .ship_ocp import (
+    ball_parameters,
+    bounds,
+    global_parameters,
+    has_rings,
+    ship_model,
+    ship_model_key,
+    target_parameters,
+)
 from .shooting import build_shooting
 from .slots import assign_slots, refill
 from .status import dynamics_defects, plan_status, status_note, violation_message, zone_penetrations
@@ -54,7 +65,9 @@ from .transcription import Bounds, cached
 from .warm import WarmStart, shifted_start
 
 INITS = ("straight", "dp")
-JIT_MODES = ("auto", "on", "off")
+JIT_MODES = ("auto", "on", "off", "nlp")
+_NLP_FAILED: dict[tuple, str] = {}
+"""Transcription keys whose whole-NLP compilation failed in this process (jit="nlp" takes auto's route for them)."""
 RESIM_STEP_S = 1.0
 """Largest RK4 step (s) of the re-simulation that produces the plan's samples."""
 
@@ -163,8 +176,11 @@ class _OcpMethod:
                                                         "final stage line"})
     jit: str = field(default="auto", metadata={"unit": "", "doc": "compile the full zone constraint to C, once per "
                      "machine, cached in the user's cache folder: auto (if a C compiler is on PATH; interpret with a "
-                     "warning if compiling fails), on (a failure gives a FAILED plan naming it) or off (interpret, "
-                     "4-6x slower per iteration)", "choices": JIT_MODES})
+                     "warning if compiling fails), on (a failure gives a FAILED plan naming it), off (interpret, "
+                     "4-6x slower per iteration) or nlp (the whole NLP with its derivatives compiled, once per machine "
+                     "and NLP structure: about 15 s at 40 intervals, then about 1.7x faster per iteration than auto; "
+                     "for the closed loop, which solves one structure many times; auto's route if it fails)",
+                     "choices": JIT_MODES})
     ipopt: Mapping[str, Any] = field(default_factory=lambda: dict(IPOPT_OPTIONS), metadata={
         "unit": "", "doc": "IPOPT settings passed on (ipopt.NAME=VALUE), over transcription.IPOPT_DEFAULTS"})
 
@@ -198,15 +214,60 @@ class _OcpMethod:
 
     def _transcription(self, problem):
         """(transcription, built_now, this call's jit record: compiled_now only where it compiled)."""
-        jit = "off" if self.jit == "auto" and not jit_available() else self.jit
+        fallback = ""
+        if self.jit == "nlp":
+            out = self._nlp_transcription(problem)
+            if isinstance(out, tuple):
+                return out
+            fallback = out
+        jit = "auto" if self.jit == "nlp" else self.jit
+        jit = "off" if jit == "auto" and not jit_available() else jit
+        model = self._model(problem, jit)
+        tr, built = cached(self._key(model.key), lambda: self._build(model))
+        return tr, built, dict(model.jit_info, **({"nlp_fallback": fallback} if fallback else {}))
+
+    def _model_args(self, problem, jit: str) -> tuple:
         zm = self.zones
-        model = ship_model(problem.n_targets, problem.scale, self.final_course, zm.slots, zm.cheap_slots, jit,
-                           ring=has_rings(problem), course_rows=problem.policy is Policy.COLREG,
-                           grow=problem.growth is not None)
-        key = (self.name, self._settings(), self.grid.n_intervals, model.key,
-               tuple(sorted(self.ipopt_options().items())))
-        tr, built = cached(key, lambda: self._build(model))
-        return tr, built, dict(model.jit_info)
+        return (problem.n_targets, problem.scale, self.final_course, zm.slots, zm.cheap_slots, jit, has_rings(problem),
+                problem.policy is Policy.COLREG, problem.growth is not None)
+
+    def _model(self, problem, jit: str):
+        return ship_model(*self._model_args(problem, jit))
+
+    def _key(self, model_key: tuple) -> tuple:
+        return (self.name, self._settings(), self.grid.n_intervals, model_key,
+                tuple(sorted(self.ipopt_options().items())))
+
+    def _nlp_transcription(self, problem):
+        """jit="nlp": (transcription, built_now, record) with the whole NLP compiled (``workbench.jit.compiled_nlp``;
+        the zone constraint inlined, interpreted nowhere), or the reason it could not be (auto's route follows)."""
+        if not jit_available():
+            return "no C compiler (cc, gcc or clang) on PATH"
+        key = (*self._key(ship_model_key(*self._model_args(problem, "off"))), "nlp")
+        if key in _NLP_FAILED:
+            return _NLP_FAILED[key]
+
+        def build():  # the model is built only with the NLP (a re-plan on the cached NLP builds nothing)
+            tr = self._build(self._model(problem, "off"))
+            n = problem.n_targets
+            label = f"{self.name} NLP ({self.grid.n_intervals} intervals, {n} target{'' if n == 1 else 's'})"
+            library, record = compiled_nlp(tr.nlp, tr.solver, label)
+            tr.attach_library(library)
+            tr.info["nlp_jit"] = record
+            return tr
+
+        try:
+            tr, built = cached(key, build)
+        except (JitError, CacheError, OSError, RuntimeError) as exc:
+            reason = (str(exc).strip().splitlines() or [type(exc).__name__])[-1][:300]
+            if not isinstance(exc, CacheError):
+                _NLP_FAILED[key] = reason
+            JIT_LOG.warning("could not compile the %s NLP (%s); compiling its zone constraint only", self.name, reason)
+            return reason
+        record = dict(tr.info["nlp_jit"])
+        if not built:
+            record.update(compiled_now=False, compile_time_s=0.0, time_s=0.0)
+        return tr, built, record
 
     # ------------------------------------------------------------------ the method
     def solve(self, problem) -> Plan:
@@ -427,14 +488,8 @@ class _OcpMethod:
                 verdict = RulesVerdict(False, (), "", f"{type(exc).__name__}: {exc}")
             info.update(audit_time_s=time.perf_counter() - clock, compliant=verdict.compliant,
                         rules_broken=list(verdict.rules_broken))
-            if verdict.compliant:
-                message += "; the COLREG audit finds the plan compliant"
-            elif verdict.error:
-                status = PlanStatus.INFEASIBLE
-                message += f"; the COLREG audit could not judge the plan: {verdict.error}"
-            else:
-                status = PlanStatus.INFEASIBLE
-                message += f"; infeasible under the rules: {verdict.broken}"
+            status, note = verdict_status(verdict, status)
+            message += f"; {note}"
         stats["colreg"] = info
         stats["wall_time_s"] = time.perf_counter() - start
         return replace(plan, status=status, message=message, stats=stats)

@@ -156,8 +156,7 @@ def ship_model(n_targets: int, scale_hook, final_course: bool = False, n_slots: 
         n_rest=n_rest, nb=len(BALL_FIELDS), path_rest=path_rest,
         x_scale=X_SCALE, u_scale=U_SCALE, e_scale=E_SCALE, T_scale=T_SCALE, J_scale=J_SCALE,
         terminal_scale=tuple(tscale), inner_rows=(2,) if course_rows else (),
-        key=("ship", int(n_targets), n_slots, n_rest, bool(final_course), _hook_key(scale_hook), jit, bool(ring),
-             bool(course_rows)) + (("grow",) if grow else ()),
+        key=ship_model_key(n_targets, scale_hook, final_course, n_slots, n_rest, jit, ring, course_rows, grow),
         jit_info=jit_info,
     )
 
@@ -183,6 +182,14 @@ def rest_row(x: ca.SX, p: ca.SX, dtau: ca.SX, n_rest: int) -> ca.Function:
 
 EMPTY_BALL = (1e8, 1e8, 0.0, 0.0, 0.0, 0.0)
 """Cheap-row entry of an unused place: a zero circle 1e8 m away (its term underflows to 0)."""
+
+
+def ship_model_key(n_targets: int, scale_hook, final_course: bool = False, n_slots: int = 3, n_rest: int = 4,
+                   jit: str = "off", ring: bool = False, course_rows: bool = False, grow: bool = False) -> tuple:
+    """``ship_model(...).key`` (the same arguments) without building the model."""
+    n_slots, n_rest = min(int(n_slots), int(n_targets)), min(int(n_rest), int(n_targets))
+    return (("ship", int(n_targets), n_slots, n_rest, bool(final_course), _hook_key(scale_hook), jit,
+             bool(ring or grow), bool(course_rows)) + (("grow",) if grow else ()))
 
 
 def _hook_key(scale_hook):

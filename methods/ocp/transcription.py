@@ -223,6 +223,16 @@ class Transcription:
     solver: ca.Function | None = None
     solver_options: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+    library: str | None = None
+    """The compiled library of this NLP (``workbench.jit.compiled_nlp``) its solvers load, or None: built from
+    ``nlp``, their functions interpreted by CasADi (``attach_library``)."""
+
+    def attach_library(self, library: str) -> None:
+        """Solve from now on with the compiled NLP ``library`` (the same NLP: ``workbench.jit.compiled_nlp``)."""
+        self.library = library
+        self.solver = make_solver(library, self.solver_options)
+        for name in [k for k in self.info if k.endswith("_solver")]:
+            del self.info[name]
 
     @property
     def n_w(self) -> int:
@@ -362,7 +372,7 @@ class Transcription:
             start = time.perf_counter()
             opts = dict(self.solver_options)
             opts.update(SOLVER_VARIANTS[kind])
-            self.info[f"{kind}_solver"] = make_solver(self.nlp, opts)
+            self.info[f"{kind}_solver"] = make_solver(self.library or self.nlp, opts)
             self.info[f"{kind}_build_time_s"] = time.perf_counter() - start
         return self.info[f"{kind}_solver"]
 
@@ -575,17 +585,24 @@ bundled scenarios but can throw a coarse, badly scaled NLP off (measured: shooti
 head_on with the ellipse ended in Restoration_Failed after NaN trial points; with the primal step it
 solves in 30 iterations)."""
 
-REPLAN: dict[str, Any] = {**WARM_START, "max_iter": 60}
+REPLAN: dict[str, Any] = {**WARM_START, "max_iter": 60, "mumps_pivot_order": 6, "tol": 1e-6}
 """IPOPT settings of a closed-loop re-plan's first solve from the shifted previous solution (methods/ocp/warm.py):
 the warm start's, at most 60 iterations. A warm start that needs more is not one: on Table 1's and imazu19's loops
 the warm solves that converged took 11-72 iterations (median about 20), those that ended locally infeasible
-101-335 (3-10 s); the loop then solves again from the method's own guess (``workbench.sim.replan``)."""
+101-335 (3-10 s); the loop then solves again from the method's own guess (``workbench.sim.replan``). MUMPS's fill-in
+ordering QAMD (``mumps_pivot_order`` 6) instead of its automatic choice (7): on 12 of Table 1's loop re-plans at 40
+intervals the warm solve's median fell from 301-336 to 207-209 ms with the same iterations (AMD 214-234, PORD
+221-235, METIS 231-243, AMF 224-235 ms; docs/decisions.md item 50). The tolerance 1e-6, not the planners' 1e-7 (1e-6
+stopped 0.03-0.06 s of passage time above the optimum of the no-target problem): on the same re-plans 307 iterations
+against 365, the median 162-176 against 192-203 ms (1e-5: 295 iterations; mu_init 1e-5 or 1e-3: no change; IPOPT's
+monotone barrier: 447). A re-plan is made again 30 s later."""
 
 SOLVER_VARIANTS: dict[str, dict[str, Any]] = {"warm": WARM_START, "fallback": FALLBACK, "replan": REPLAN}
 
 
-def make_solver(nlp: dict, options: dict[str, Any]) -> ca.Function:
-    """An IPOPT nlpsol for ``nlp`` with IPOPT_DEFAULTS updated by ``options`` (IPOPT option names)."""
+def make_solver(nlp: dict | str, options: dict[str, Any]) -> ca.Function:
+    """An IPOPT nlpsol for ``nlp`` (an NLP dict, or the path of its compiled library) with IPOPT_DEFAULTS updated
+    by ``options`` (IPOPT option names)."""
     ipopt = dict(IPOPT_DEFAULTS)
     ipopt.update(options)
     return ca.nlpsol("ocp", "ipopt", nlp, {"ipopt": ipopt, "print_time": False, "error_on_fail": False})

@@ -3,7 +3,7 @@
 The planners that keep the duties through restrictions of their own (the DP's lattice, the CasADi methods' bounds
 from the DP plan) let the audit have the last word: a plan the audit finds compliant keeps the planner's status; one
 with findings is INFEASIBLE under the rules, and its message names each rule, target and reason. One helper for all
-of them, so that they word it alike.
+of them (``verdict_status``), so that they word it alike.
 """
 
 from __future__ import annotations
@@ -41,15 +41,19 @@ def judge_plan(plan, problem, params: ColregParams | None = None) -> RulesVerdic
     return RulesVerdict(audit.compliant, tuple(audit.rules_broken), findings_text(audit))
 
 
-def rules_status(plan, problem, params: ColregParams | None = None):
-    """(status, note) of a plan the planner found feasible, judged by the audit (``judge_plan``): the plan's status
+def verdict_status(verdict: RulesVerdict, status):
+    """(status, note) of a plan of ``status`` (feasible to its planner) that the audit judged ``verdict``: ``status``
     and "the COLREG audit finds the plan compliant", or INFEASIBLE and "infeasible under the rules: ..." (or "the
-    COLREG audit could not judge the plan: ..."), worded as the DP and the CasADi planners word it."""
+    COLREG audit could not judge the plan: ..."). The DP, the CasADi planners and the rollouts all word it so."""
     from ..plan import PlanStatus
 
-    verdict = judge_plan(plan, problem, params)
     if verdict.compliant:
-        return plan.status, "the COLREG audit finds the plan compliant"
+        return status, "the COLREG audit finds the plan compliant"
     if verdict.error:
         return PlanStatus.INFEASIBLE, f"the COLREG audit could not judge the plan: {verdict.error}"
     return PlanStatus.INFEASIBLE, f"infeasible under the rules: {verdict.broken}"
+
+
+def rules_status(plan, problem, params: ColregParams | None = None):
+    """``verdict_status`` of ``plan`` judged against ``problem`` (``judge_plan``)."""
+    return verdict_status(judge_plan(plan, problem, params), plan.status)

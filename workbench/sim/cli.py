@@ -20,10 +20,12 @@ from pathlib import Path
 from ..cliargs import number
 from ..errors import WorkbenchError
 
-SIM_METHOD_DEFAULTS: dict[str, dict[str, str]] = {"collocation": {"n_intervals": "40"},
+SIM_METHOD_DEFAULTS: dict[str, dict[str, str]] = {"collocation": {"n_intervals": "40", "jit": "nlp"},
                                                   "shooting": {"n_intervals": "40"}}
 """Options the loop gives a method unless ``--set`` says otherwise: the CasADi methods at 40 intervals (a
-48-minute passage: 72 s intervals; a warm re-plan on Table 1 in a median of about 0.35 s, docs/simulation.md)."""
+48-minute passage: 72 s intervals); collocation with its whole NLP compiled (``jit="nlp"``: about 15 s once per
+machine and NLP structure, then each IPOPT iteration about 1.7x faster; the loop solves one structure hundreds of
+times, docs/decisions.md item 50). Shooting keeps the zone library only: its whole NLP takes minutes to compile."""
 
 
 class SimulateError(WorkbenchError):

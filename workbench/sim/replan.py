@@ -24,7 +24,11 @@ manoeuvring, a predicted zone entry). A reactive method with ``decide(problem_li
 and speed become a straight plan from the own ship that the autopilot follows until the next decision.
 
 A re-plan that fails, raises, gives no trajectory or takes longer than ``budget_s`` keeps the previous plan
-(the event log says which and why). A plan that is not optimal or feasible (a planner under the colreg policy
+(the event log says which and why). The one-off build of a structure the method meets for the first time (the
+plan's ``build_time_s``: a new target count's NLP and its compiled library, decision 50; the DP's move tables) is
+not counted against the budget: a ship's system would have them made before sailing, and the loop's outcome would
+otherwise depend on whether this machine's cache had them. The latency logged is the whole wall time.
+A plan that is not optimal or feasible (a planner under the colreg policy
 calls a plan infeasible when the COLREG audit of that plan alone, judged as if the encounter began at the re-plan,
 finds a rule broken) is taken only when there is no other plan, or when the current plan meets a predicted zone
 and the new one is clearer (its smallest margin larger): otherwise the ship holds the manoeuvre she is on
@@ -35,6 +39,7 @@ collocation's re-plans took real port turns that way).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import math
 import time
@@ -161,9 +166,11 @@ def predicted(tracks: list[TrackEstimate], t_s: float) -> list[TrackEstimate]:
                                 y_m=tr.y_m + tr.vy_ms * (t_s - tr.t_s)) for tr in tracks]
 
 
+@functools.lru_cache(maxsize=8)
 def loop_planning_params(margin_s: float) -> ColregParams:
     """The audit's ``ColregParams`` with the give-way stage (rules 8(a), 16) moved margin_s (s) earlier: TCPA
-    ``give_way_tcpa_s`` + margin_s and the range ``give_way_range_ds`` scaled by the same factor."""
+    ``give_way_tcpa_s`` + margin_s and the range ``give_way_range_ds`` scaled by the same factor. One (frozen)
+    instance per margin: every re-plan's problem carries the same."""
     p = ColregParams()
     f = (p.give_way_tcpa_s + margin_s) / p.give_way_tcpa_s
     return dataclasses.replace(p, give_way_tcpa_s=p.give_way_tcpa_s + margin_s,
@@ -359,7 +366,12 @@ class Replanner:
         if self.current is not None and t0 > t_s + 1e-9:
             new = splice(self.route, self.name, self.current, new, t0)
         latency = time.perf_counter() - clock
-        accepted, note = self._accept(pb, plan_rel, latency, t_s, x, tracks)
+        build = float(plan_rel.build_time_s or 0.0)  # one-off: not the budget's (module doc)
+        build = min(build, latency) if math.isfinite(build) and build > 0.0 else 0.0
+        accepted, note = self._accept(pb, plan_rel, latency - build, t_s, x, tracks)
+        if build > 0.0 and latency > self.settings.budget_s:  # the build made the difference: say so
+            note = "; ".join(n for n in (note, f"{latency:.2f} s, {build:.2f} s of it a one-off build, not counted "
+                                         f"against the {self.settings.budget_s:g} s budget") if n)
         msg = "; ".join(m for m in (note, plan_rel.message) if m)
         return ReplanResult(t_s, reason, new if accepted else None, plan_rel.status.value, accepted, latency, solve_s,
                             start, pb.n_targets, msg, warm, float(plan_rel.J_s + t0))
