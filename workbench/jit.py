@@ -68,7 +68,8 @@ KIND = "casadi"
 BUILD_PREFIX = "build-"
 MAX_ENTRIES = 24
 """Most compiled libraries kept in the cache (least recently used removed first): the zone constraint's about
-0.3 MB, a whole NLP's (``compiled_nlp``) about 3 MB at 40 collocation intervals."""
+0.3 MB, a whole NLP's (``compiled_nlp``) 0.9-12.8 MB (the closed-loop suite's seven collocation structures at 40
+intervals), so at most about 300 MB."""
 COMPILE_TIMEOUT_S = 600.0
 """A compilation still running after this long is stopped (and the constraint interpreted or refused)."""
 DEFAULT_RATE_BPS = 0.2e6
