@@ -25,10 +25,10 @@ and speed become a straight plan from the own ship that the autopilot follows un
 
 A re-plan that fails, raises, gives no trajectory or takes longer than ``budget_s`` keeps the previous plan
 (the event log says which and why). The one-off build of a structure the method meets for the first time (the
-plan's ``build_time_s``: a new target count's NLP and its compiled library, decision 50; the DP's move tables) is
-not counted against the budget: a ship's system would have them made before sailing, and the loop's outcome would
-otherwise depend on whether this machine's cache had them. The latency logged is the whole wall time.
-A plan that is not optimal or feasible (a planner under the colreg policy
+plan's ``build_time_s``: a new target count's NLP and its compiled library, decision 50; the DP reports none, its
+move tables are in ``stats``) is not counted against the budget: a ship's system would have them made before
+sailing, and the loop's outcome would otherwise depend on whether this machine's cache had them. The latency
+logged is the whole wall time. A plan that is not optimal or feasible (a planner under the colreg policy
 calls a plan infeasible when the COLREG audit of that plan alone, judged as if the encounter began at the re-plan,
 finds a rule broken) is taken only when there is no other plan, or when the current plan meets a predicted zone
 and the new one is clearer (its smallest margin larger): otherwise the ship holds the manoeuvre she is on
@@ -369,7 +369,7 @@ class Replanner:
         build = float(plan_rel.build_time_s or 0.0)  # one-off: not the budget's (module doc)
         build = min(build, latency) if math.isfinite(build) and build > 0.0 else 0.0
         accepted, note = self._accept(pb, plan_rel, latency - build, t_s, x, tracks)
-        if build > 0.0 and latency > self.settings.budget_s:  # the build made the difference: say so
+        if latency > self.settings.budget_s >= latency - build:  # the build made the difference: say so
             note = "; ".join(n for n in (note, f"{latency:.2f} s, {build:.2f} s of it a one-off build, not counted "
                                          f"against the {self.settings.budget_s:g} s budget") if n)
         msg = "; ".join(m for m in (note, plan_rel.message) if m)
