@@ -11,7 +11,10 @@ re-plans (evenly spread over the run), in this process and alternating:
 
 - **warm**: the solve as the loop makes it: the DP with its move tables and layout cached (the loop never
   rebuilds them: the re-plan keeps the route's lattice spacing), the CasADi methods on their built solver
-  (``transcription.cached``) from the shifted previous primal-dual solution (``methods/ocp/warm.py``);
+  (``transcription.cached``) from the shifted previous primal-dual solution (``methods/ocp/warm.py``). The cold
+  solves of the state before cleared those caches, so the state is solved once, untimed, before it is timed: the
+  loop had the tables of every lattice its DP searched (the wide one of ``Lattice.for_duties`` from its first
+  widened re-plan on), and the state's own solve makes the ones it needs;
 - **cold**: the same problem solved as a first plan is, twice:
   - reusing nothing (the comparison issue 17 asks for): the DP after its ``move_table`` / ``layout`` /
     ``turn_profile`` caches are cleared, with the disk cache of move tables out of use (it simulates them again);
@@ -122,7 +125,14 @@ def bench(method_name: str, scenario: str, states: int, policy: str = "colreg") 
         cases = [cases[int(i * step)] for i in range(states)]
     warm, cold, built, statuses = [], [], [], []
     warm_capable = hasattr(method, "warm_start")
-    for pb, ws in cases:
+    for idx, (pb, ws) in enumerate(cases):
+        if idx:  # the cold solves before cleared the caches the loop had: this state's solve makes them again,
+            # untimed (the DP's move tables of every lattice it searches: a state that widens the lattice would
+            # otherwise time the wide lattice's tables, which the loop built once, at its first widened re-plan)
+            if warm_capable:
+                method.solve_with_details(pb, warm=ws)
+            else:
+                method.solve(pb)
         if warm_capable:
             w_ms, (plan, _) = timed(lambda pb=pb, ws=ws: method.solve_with_details(pb, warm=ws))
         else:
@@ -132,10 +142,6 @@ def bench(method_name: str, scenario: str, states: int, policy: str = "colreg") 
             b_ms, cold_plan = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
         clear_caches(method_name)
         c_ms, _ = timed(lambda pb=pb: get_method(method_name, **options).solve(pb))
-        if warm_capable:  # the loop's solver again for the next warm solve (its build is not the warm figure)
-            method.solve_with_details(pb, warm=ws)
-        else:
-            method.solve(pb)
         warm.append(w_ms)
         cold.append(c_ms)
         built.append(b_ms)

@@ -11,8 +11,9 @@ import pytest
 from conftest import ROOT
 from methods.dp import DynamicProgramming
 from methods.dp import kernel as K
+from methods.dp.rules import KEEP_BITS, keep_bits, rule_bits
 from methods.dp.rules_kernel import CompiledRules
-from workbench.colreg.planning import PRIORITY, forbidden_states
+from workbench.colreg.planning import PRIORITY, Restriction, forbidden_states
 from workbench.problem import compile_problem
 from workbench.scenario import load_scenario
 
@@ -76,3 +77,46 @@ def test_the_plans_are_the_same_with_either_mask(name):
     assert a.status is b.status and a.J_s == pytest.approx(b.J_s, rel=1e-12)
     np.testing.assert_array_equal(a.psi_rad, b.psi_rad)
     assert a.stats["colreg_kept"] == b.stats["colreg_kept"]
+
+
+@pytest.mark.parametrize("name", ["table1", "table1_restricted", "crossing_stand_on", "imazu/imazu19"])
+def test_rule_bits_or_to_every_levels_verdict(name):
+    """A state's verdict under any set of restrictions is the OR of its per-restriction bits (what lets one
+    evaluation serve every level of a solve, rules.RuleMemo), for the numpy reference and the compiled bits."""
+    problem = compile_problem(load_scenario(ROOT / "scenarios" / f"{name}.toml"), "ellipse", policy="colreg")
+    state, onset = _states(problem, n=3000, seed=5)
+    ref_bits = rule_bits(problem, *state, onset)
+    np.testing.assert_array_equal(CompiledRules(problem, ()).bits(*state, onset), ref_bits)
+    seen = {r for r, bit in KEEP_BITS.items() if (ref_bits & bit).any()}
+    assert len(seen) >= 2, f"{name}: restrictions that forbid some state: {seen}"  # an OR of more than one bit
+    if not any(d.stand_on for d in problem.duties):  # no target she stands on for: the rule forbids nothing
+        assert Restriction.STAND_ON not in seen
+    compiled = CompiledRules(problem, ())
+    for keep in KEEPS + [()]:
+        ref = forbidden_states(problem, problem.duties, *state, keep=keep, onset=onset)
+        np.testing.assert_array_equal((ref_bits & keep_bits(keep)) != 0, ref, err_msg=f"{name} {keep}")
+        # a level judges only the bits it keeps (rules.RuleMemo): the same bits as all four, masked
+        part = ref_bits & np.int8(keep_bits(keep))
+        np.testing.assert_array_equal(rule_bits(problem, *state, onset, keep), part)
+        np.testing.assert_array_equal(compiled.bits(*state, onset, keep_bits=keep_bits(keep)), part)
+
+
+@pytest.mark.parametrize("name", ["imazu/imazu11", "imazu/imazu14", "imazu/imazu18", "table1_restricted"])
+def test_the_level_shortcuts_change_no_plan(name, monkeypatch):
+    """Decision 51's shortcuts (planner.SHORTCUTS) against the levels searched one by one as before: the same plan,
+    status, message and kept restrictions. The cases drop restrictions (imazu14, imazu18: a plan keeping the turn
+    side only), fail at every level (imazu11: the fallback, whose message the last level's penalty pass gives) and
+    widen the lattice (table1_restricted); in each the shortcuts skip a level."""
+    from methods.dp import planner
+
+    problem = compile_problem(load_scenario(ROOT / "scenarios" / f"{name}.toml"), "ellipse", policy="colreg")
+    fast = DynamicProgramming().solve(problem)
+    monkeypatch.setattr(planner, "SHORTCUTS", False)
+    slow = DynamicProgramming().solve(problem)
+    assert fast.stats["colreg_levels_skipped"] >= 1 and slow.stats["colreg_levels_skipped"] == 0
+    assert fast.stats["rule_evaluations"] < slow.stats["rule_evaluations"]
+    assert (fast.status, fast.message, fast.stats["colreg_kept"]) == (slow.status, slow.message,
+                                                                     slow.stats["colreg_kept"])
+    np.testing.assert_array_equal(fast.psi_rad, slow.psi_rad)
+    np.testing.assert_array_equal(fast.x_m, slow.x_m)
+    assert fast.J_s == slow.J_s

@@ -302,6 +302,36 @@ class _SlowFirstBuild:
         return dataclasses.replace(plan, build_time_s=self.build_s)
 
 
+class _CompilesInSolve(_SlowFirstBuild):
+    """The DP, then ``wall_s`` of wall time inside a numba compilation event (as numba's first compilation of a
+    kernel is: the event ``workbench.jit_timing`` times), so a solve over the budget only by it."""
+
+    def solve(self, problem):
+        import time
+
+        event = pytest.importorskip("numba.core.event")
+        plan = self.dp.solve(problem)
+        with event.trigger_event("numba:compile", data={}):
+            time.sleep(self.wall_s)
+        return plan
+
+
+def test_numbas_first_compilation_does_not_count_against_the_replan_budget():
+    """Decision 51: numba's compilation inside a re-plan (the DP's kernels on a fresh install take about 30 s) is a
+    one-off build too: a re-plan over the budget only by it is taken, and the log says so."""
+    from workbench.problem import compile_problem
+    from workbench.sim.replan import Replanner, ReplanSettings
+
+    sc = crossing()
+    route = compile_problem(sc, "ellipse", policy="colreg")
+    planner = _CompilesInSolve(0.6, 0.0)
+    planner.dp.solve(route)  # its kernels loaded and move tables made: the re-plan's own solve is ~0.02 s
+    rp = Replanner(planner, sc, route, "ellipse", "colreg", None, ReplanSettings(budget_s=0.3))
+    out = rp.replan(0.0, route.x0, true_tracks(sc, 0.0), "periodic")
+    assert out.latency_s >= 0.6 and out.accepted, out.message
+    assert "one-off build, not counted" in out.message
+
+
 def test_a_one_off_build_does_not_count_against_the_replan_budget():
     """Decision 50: a re-plan whose wall time is over the budget only by the structure's one-off build (the plan's
     build_time_s: an NLP compiled for a new target count) is taken, and the log says so; over it by its solve, it is

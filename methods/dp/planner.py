@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from workbench import units
-from workbench.colreg.planning import PRIORITY
+from workbench.colreg.planning import PRIORITY, Restriction
 from workbench.colreg.verdict import judge_plan, verdict_status
 from workbench.options import Settings, configure, opt
 from workbench.plan import Plan, PlanStatus, trajectory_plan
@@ -25,7 +25,7 @@ from .kernel import available as kernel_available
 from .layout import edge_id, layout
 from .moves import SPEED, move_table
 from .recursion import final_state, forward, furthest_reachable, traceback
-from .rules import RuleMask
+from .rules import RuleMask, RuleMemo
 from .trajectory import fine_violations, steps_at, stitch
 from .zones import ZoneChecker
 
@@ -35,13 +35,22 @@ FINE_SPACING_M = 2.0
 BOUND_SLACKS = tuple(0.005 * 2**k for k in range(8))
 """Branch-and-bound passes: keep states that can still give J <= (1 + slack) x horizon / V0, with the
 slack doubling from 0.5 % to 64 % until a path is found; then one pass without a bound."""
+SHORTCUTS = True
+"""Decision 51's shortcuts through the restriction levels of a colreg solve: rule bits shared by the levels of a
+lattice (``rules.RuleMemo``), a level that would repeat the last failed search not searched
+(``RuleMask.same_search``), the unbounded pass of a level before the last forbidding zone entries (``search``'s
+``report_failure``), and a level without "readily apparent" starting its bounds at 0.5 % (``DUTY_SLACK``). Each
+leaves every plan as it was; tests/test_dp_rules.py turns them off to check that."""
+
 DUTY_SLACK = 0.16
 """First slack when the problem has COLREG duties (the colreg policy): an alteration of 30 deg or more for a few
 minutes, and the way back, cost several per cent of the straight run, so the tighter passes would only prune every
 path. Measured (CPU time, median of 5, default mesh): Table 1 (J 14 % above the straight run) 57 ms from 4 %
 (3 passes), 26 ms from 8 %, 20 ms from 16 % (1 pass), 32 ms from 32 %; over Table 1, head_on, crossing_give_way,
 imazu06 and imazu10, 16 % is the fastest start (393 ms against 404, 505 and 693 ms). The plans are the same
-from every start (branch and bound only prunes)."""
+from every start (branch and bound only prunes). A level that has dropped "readily apparent" allows small
+alterations and starts at 0.5 % as the paper policy does (decision 51: imazu19's 32 recorded loop re-plans 7.8 s
+of CPU against 13.8 s from 16 %)."""
 
 
 @dataclass(frozen=True)
@@ -201,13 +210,19 @@ class DynamicProgramming:
         return forward(grid, table, lay, checker, penalty, forbidden, bound=bound, speed0_ms=speed0_ms, cache=cache,
                        compiled=self.compiled, mask=mask)
 
-    def search(self, problem, grid, table, lay, checker, forbidden, totals, cache=None, mask=None) -> tuple:
+    def search(self, problem, grid, table, lay, checker, forbidden, totals, cache=None, mask=None,
+               report_failure: bool = True) -> tuple:
         """Branch and bound: recursions with growing bounds on J, then one without a bound.
 
         The bounded passes forbid zone-entering moves: while a penalty-free path exists its J is
         below ``penalty_s``, and every state's least-cost arrival is a penalty-free one when it has
         any, so these passes give the penalty recursion's answer. The last pass, unbounded, uses
-        the penalty (or forbids, when ``strict``). Returns (forward result, stage, state, J, passes).
+        the penalty (or forbids, when ``strict``). With ``report_failure`` False (a restriction level
+        the planner leaves for the next one when it finds no penalty-free path, ``solve``) it forbids
+        too: by the same argument it gives the penalty pass's path when there is a penalty-free one,
+        and otherwise the level fails either way; forbidding, the mask and the zones leave few states
+        alive, where the penalty pass judges every state of the lattice (Table 1's re-plans: about 1
+        ms against 15-30 ms, decision 51). Returns (forward result, stage, state, J, passes).
         """
         # the straight run from the start to the last stage (from a start off the route: the stages left plus the
         # way back to the course line, a guide for the bound passes only)
@@ -215,10 +230,13 @@ class DynamicProgramming:
         straight_s = (reach - grid.along0_m + abs(grid.cross0_m)) / problem.speed0_ms
         penalty = math.inf if self.zones.strict else float(self.zones.penalty_s)
         passes = 0
-        slacks = [x for x in BOUND_SLACKS if x >= DUTY_SLACK] if mask is not None else list(BOUND_SLACKS)
+        # a level that allows small alterations (readily apparent dropped) starts as the paper policy does
+        tight = mask is not None and (Restriction.APPARENT in mask.keep or not SHORTCUTS)
+        slacks = [x for x in BOUND_SLACKS if x >= DUTY_SLACK] if tight else list(BOUND_SLACKS)
         for slack in (*slacks, None):
             bound = math.inf if slack is None else straight_s * (1.0 + slack)
-            fw = self.forward_pass(grid, table, lay, checker, math.inf if slack is not None else penalty, forbidden,
+            last = math.inf if mask is not None and not report_failure else penalty
+            fw = self.forward_pass(grid, table, lay, checker, math.inf if slack is not None else last, forbidden,
                                    bound=bound, speed0_ms=problem.speed0_ms, cache=cache, mask=mask)
             passes += 1
             for key in totals:
@@ -251,8 +269,10 @@ class DynamicProgramming:
             return status, f"{msg}; {note} all the same", "compliant"
         return status, f"{msg}; {note}", "unjudged" if verdict.error else "broken"
 
-    def _search_and_repair(self, problem, grid, table, lay, checker, fine, totals, cache, mask) -> _Outcome:
-        """Branch and bound, then the fine re-check of the chosen path and its repairs (see the class doc)."""
+    def _search_and_repair(self, problem, grid, table, lay, checker, fine, totals, cache, mask,
+                           report_failure: bool = True) -> _Outcome:
+        """Branch and bound, then the fine re-check of the chosen path and its repairs (see the class doc).
+        ``report_failure``: as ``search``'s (False: the outcome is read only if it is OPTIMAL)."""
         forbidden: dict[int, list[np.ndarray]] = {}
         repairs = passes = n_pen = 0
         search_s = 0.0
@@ -260,7 +280,7 @@ class DynamicProgramming:
         while True:
             clock = time.perf_counter()
             fw, stage, state, j_dp, n_pass = self.search(problem, grid, table, lay, checker, forbidden, totals, cache,
-                                                         mask)
+                                                         mask, report_failure)
             search_s += time.perf_counter() - clock
             passes += n_pass
             complete = state >= 0
@@ -309,6 +329,7 @@ class DynamicProgramming:
         fine = self.checker(problem, 0.5 * self.zones.clearance_m)  # the final re-check's
         setup_s = time.perf_counter() - start
         totals = {"move_target_checks": 0, "margin_evaluations": 0, "state_target_pairs": 0}
+        rule_evaluations = 0
         cache = CheckCache()
         # the COLREG duties (policy colreg): all restrictions first; while no plan clear of every zone keeps them, drop
         # the lowest in workbench.colreg.planning.PRIORITY, and let the audit judge the plan found; if it is not
@@ -321,17 +342,31 @@ class DynamicProgramming:
         levels = [PRIORITY[:k] for k in range(len(PRIORITY), -1, -1)] if problem.duties else [None]
         fallback = None
         widened = False
+        skipped = 0
         for li in range(len(lattices)):
             if lattices[li] is None:
                 widened = True
                 lattices[li] = replace(self, lattice=wide).build_lattice(problem)
                 cache = CheckCache()  # keyed by this grid's states
             grid, table, lay = lattices[li]
-            for keep in (levels if li == 0 else levels[:1]):  # the wider lattice: every duty kept, or nothing new
-                mask = RuleMask(problem, grid, table, lay, keep, self.compiled) if keep is not None else None
-                out = self._search_and_repair(problem, grid, table, lay, checker, fine, totals, cache, mask)
+            memo = RuleMemo(grid.states_per_stage)  # the rule bits of this lattice's states, for all its levels
+            mask = None
+            tried = levels if li == 0 else levels[:1]  # the wider lattice: every duty kept, or nothing new
+            for keep in tried:
+                # the last level's outcome is the lattice's answer even when it fails (its message and path are
+                # reported); an earlier level's is read only when it is OPTIMAL (search's report_failure)
+                final = keep is tried[-1] or not SHORTCUTS
+                if mask is not None and not final and mask.same_search(keep):  # the last search again: failed again
+                    skipped += 1
+                    continue
+                if not SHORTCUTS:
+                    rule_evaluations += memo.evaluated
+                    memo = RuleMemo(grid.states_per_stage)
+                mask = RuleMask(problem, grid, table, lay, keep, self.compiled, memo) if keep is not None else None
+                out = self._search_and_repair(problem, grid, table, lay, checker, fine, totals, cache, mask, final)
                 if out.status is PlanStatus.OPTIMAL:
                     break
+            rule_evaluations += memo.evaluated
             status, msg, audit = out.status, out.message, ""
             dropped = PRIORITY[len(keep):] if keep is not None else ()
             if widened:
@@ -369,6 +404,7 @@ class DynamicProgramming:
         )
         if keep is not None:
             stats.update(colreg_kept=[r.value for r in keep], colreg_not_kept=[r.value for r in dropped],
+                         rule_evaluations=rule_evaluations, colreg_levels_skipped=skipped,
                          lattice_widened=widened, colreg_audit=audit,
                          colreg_duties={str(d.target_id): d.encounter.value for d in problem.duties})
         return trajectory_plan(problem, self.name, states, controls[:-1] if len(controls) > 1 else controls,

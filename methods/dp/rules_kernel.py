@@ -18,9 +18,10 @@ import numpy as np
 
 from workbench import units
 from workbench.colreg.encounters import Encounter, classify
-from workbench.colreg.planning import RETURN_FAN_DEG, Restriction, _Relative, restricted_sides
+from workbench.colreg.planning import RETURN_FAN_DEG, _Relative, restricted_sides
 
 from .kernel import njit
+from .rules import KEEP_BITS
 
 B_RISK, B_GIVE_WAY, B_STAND_ON, B_NO_PORT, B_NO_STARBOARD = 1, 2, 4, 8, 16
 """Bits of a (state, target) duty: at risk (a duty applies), give way, stand on, no port turn, no starboard turn."""
@@ -89,14 +90,27 @@ def _front(t, psi, v, o_psi, o_v, c0, v0, band, big, sdb, asf, keep_bits):
 
 
 @njit
-def _risky_pairs(t, x, y, psi, v, tx0, ty0, tvx, tvy, others, tcpa_risk, dcpa_lim):
-    """(state, column of ``others``) pairs at risk on the current heading (``_flags``' screen): int64 arrays."""
+def velocities(v, psi):
+    """(v sin psi, v cos psi) of arrays (S,): east and north velocity (m/s) of speeds v on courses psi (rad), as the
+    kernels below had them (``math.sin``: the lattice's masks compute them once per (speed, heading) group)."""
+    vx = np.empty(v.shape[0])
+    vy = np.empty(v.shape[0])
+    for k in range(v.shape[0]):
+        vx[k] = v[k] * math.sin(psi[k])
+        vy[k] = v[k] * math.cos(psi[k])
+    return vx, vy
+
+
+@njit
+def _risky_pairs(t, x, y, vx, vy, tx0, ty0, tvx, tvy, others, tcpa_risk, dcpa_lim):
+    """(state, column of ``others``) pairs at risk on the current heading (``_flags``' screen): int64 arrays.
+    ``vx``, ``vy``: the states' velocities (``velocities``)."""
     n, m = t.shape[0], others.shape[0]
     ks = np.empty(n * m, dtype=np.int64)
     cs = np.empty(n * m, dtype=np.int64)
     p = 0
     for k in range(n):
-        ovx, ovy = v[k] * math.sin(psi[k]), v[k] * math.cos(psi[k])
+        ovx, ovy = vx[k], vy[k]
         for c in range(m):
             j = others[c]
             dx = tx0[j] + tvx[j] * t[k] - x[k]
@@ -113,23 +127,34 @@ def _risky_pairs(t, x, y, psi, v, tx0, ty0, tvx, tvy, others, tcpa_risk, dcpa_li
 
 @njit
 def _clear(dx, dy, tvx, tvy, tcpa_now, v, c0, half):
-    """``_Relative.clear`` for one pair."""
+    """``_Relative.clear`` for one pair (before the CPA it is never clear: the bearing is not needed then)."""
+    if tcpa_now > 0.0:
+        return False
     rng = math.hypot(dx, dy)
     off = abs(_wrap(math.atan2(dx, dy) - c0))
     cmax = 1.0 if off <= half else math.cos(off - half)
-    return (tcpa_now <= 0.0) and (dx * tvx + dy * tvy >= v * rng * cmax)
+    return dx * tvx + dy * tvy >= v * rng * cmax
 
 
 @njit
-def _verdicts(t, x, y, psi, v, o_t, o_x, o_y, o_psi, o_v, flags, bits, tx0, ty0, tvx, tvy, c0, v0, ds, keep_bits,
-              any_stand_on, half, gw_range, gw_tcpa, dcpa_risk, so_range, so_tcpa):
-    """``_forbidden_candidates``: the verdict (S,) of each candidate state, with its duty bits (S, J)."""
+def _verdicts(t, x, y, vx, vy, v, o_t, o_x, o_y, o_vx, o_vy, o_v, flags, bits, tx0, ty0, tvx, tvy, c0, v0, ds,
+              keep_bits, any_stand_on, half, gw_range, gw_tcpa, dcpa_risk, so_range, so_tcpa):
+    """``_forbidden_candidates`` per restriction: the rule bits (S,) int8 of each candidate state (``rules.KEEP_BITS``:
+    1 turn side, 2 apparent, 4 ample time, 8 stand on; only those in ``keep_bits`` are judged), with its duty bits
+    (S, J); ``vx``, ``vy`` and ``o_vx``, ``o_vy``: the velocities of the states and of their onsets (``velocities``)."""
     n, n_j = t.shape[0], tx0.shape[0]
-    bad = np.zeros(n, dtype=np.bool_)
+    bad = np.zeros(n, dtype=np.int8)
     ovx0, ovy0 = v0 * math.sin(c0), v0 * math.cos(c0)
     for k in range(n):
-        ovx, ovy = v[k] * math.sin(psi[k]), v[k] * math.cos(psi[k])
-        oovx, oovy = o_v[k] * math.sin(o_psi[k]), o_v[k] * math.cos(o_psi[k])
+        ovx, ovy = vx[k], vy[k]
+        oovx, oovy = o_vx[k], o_vy[k]
+        f = flags[k]
+        # which restrictions the state's own course and speed leave open (the verdicts below read nothing else):
+        # the pair tests of the others are skipped, their results unread
+        need_port = (keep_bits & 1) != 0 and (f & 4) != 0
+        need_starboard = (keep_bits & 1) != 0 and (f & 8) != 0
+        need_late = (keep_bits & 4) != 0 and (f & 1) != 0
+        need_early = any_stand_on and (keep_bits & 8) != 0 and (f & 2) != 0 and (f & 1) == 0
         no_port = no_starboard = late = early = gw_any = active_any = False
         for j in range(n_j):
             bj = bits[k, j]
@@ -142,46 +167,113 @@ def _verdicts(t, x, y, psi, v, o_t, o_x, o_y, o_psi, o_v, flags, bits, tx0, ty0,
             gw = active and (bj & B_GIVE_WAY) != 0
             gw_any = gw_any or gw
             active_any = active_any or active
-            need_onset = (keep_bits & 1) or (any_stand_on and (keep_bits & 8))
-            if need_onset:
+            want_port = need_port and not no_port and (bj & B_NO_PORT) != 0
+            want_starboard = need_starboard and not no_starboard and (bj & B_NO_STARBOARD) != 0
+            want_early = need_early and not early and active and (bj & B_STAND_ON) != 0
+            if want_port or want_starboard or want_early:
                 odx = tx0[j] + tvx[j] * o_t[k] - o_x[k]
                 ody = ty0[j] + tvy[j] * o_t[k] - o_y[k]
-            if keep_bits & 1:
-                toc = _tcpa(odx, ody, tvx[j] - oovx, tvy[j] - oovy)
-                turning = active or not _clear(odx, ody, tvx[j], tvy[j], toc, o_v[k], c0, half)
-                if turning and (bj & B_NO_PORT):
+            if want_port or want_starboard:
+                turning = active
+                if not turning:
+                    toc = _tcpa(odx, ody, tvx[j] - oovx, tvy[j] - oovy)
+                    turning = not _clear(odx, ody, tvx[j], tvy[j], toc, o_v[k], c0, half)
+                if turning and want_port:
                     no_port = True
-                if turning and (bj & B_NO_STARBOARD):
+                if turning and want_starboard:
                     no_starboard = True
-            if (keep_bits & 4) and gw:
+            if need_late and gw and not late:
                 t0 = _tcpa(dx, dy, tvx[j] - ovx0, tvy[j] - ovy0)
                 tt = max(t0, 0.0)
                 if (math.hypot(dx, dy) < gw_range) and (t0 < gw_tcpa) and \
                         (math.hypot(dx + (tvx[j] - ovx0) * tt, dy + (tvy[j] - ovy0) * tt) <= dcpa_risk):
                     late = True
-            if any_stand_on and (keep_bits & 8) and active and (bj & B_STAND_ON):
+            if want_early:
                 if (math.hypot(odx, ody) > so_range) and (_tcpa(odx, ody, tvx[j] - ovx0, tvy[j] - ovy0) > so_tcpa):
                     early = True
-        f = flags[k]
-        b = False
-        if keep_bits & 1:
-            b = b or (no_port and (f & 4) != 0) or (no_starboard and (f & 8) != 0)
-        if keep_bits & 4:
-            b = b or (late and (f & 1) != 0)
-        if any_stand_on and (keep_bits & 8):
-            b = b or (early and (f & 2) != 0 and not gw_any and (f & 1) == 0)
-        if keep_bits & 2:
-            b = b or (active_any and (f & 16) != 0)
+        b = 0
+        if (keep_bits & 1) and ((no_port and (f & 4) != 0) or (no_starboard and (f & 8) != 0)):
+            b |= 1
+        if (keep_bits & 4) and late and (f & 1) != 0:
+            b |= 4
+        if any_stand_on and (keep_bits & 8) and early and (f & 2) != 0 and not gw_any and (f & 1) == 0:
+            b |= 8
+        if (keep_bits & 2) and active_any and (f & 16) != 0:
+            b |= 2
         bad[k] = b
     return bad
 
 
-KEEP_BITS = {Restriction.TURN_SIDE: 1, Restriction.APPARENT: 2, Restriction.AMPLE_TIME: 4, Restriction.STAND_ON: 8}
+@njit
+def stage_todo(n, times, pred, time_all, span_max, slot_q, span, dk, src_group, n_lat, memo_t, memo_slot, memo_src,
+               memo_known, need):
+    """``rules.RuleMask.forbidden``'s keys of stage n in one pass: for the finite states of ``times`` (G, I) (s,
+    +inf where unreachable), arrived at by the slots ``pred`` (G, I) from the start times in ``time_all`` (the
+    recursion's (rows, S + 1) array, rows offset by ``span_max``): their flat indices (L,) int64 and, for those
+    the memo (``memo_t``, ``memo_slot``, ``memo_src`` (S,): the last arrival judged, ``memo_known``: for the
+    restriction bits in it) does not hold with every bit of ``need``, their positions
+    in that list (K,), slots, moves' start stages, nodes and groups (int64) and start times (s). ``src_group`` (Q,):
+    the (speed, heading) group each move starts in."""
+    g_n, i_n = times.shape
+    count = 0
+    for g in range(g_n):
+        for i in range(i_n):
+            if math.isfinite(times[g, i]):
+                count += 1
+    flat = np.empty(count, dtype=np.int64)
+    pos = np.empty(count, dtype=np.int64)
+    slots = np.empty(count, dtype=np.int64)
+    s_stage = np.empty(count, dtype=np.int64)
+    s_node = np.empty(count, dtype=np.int64)
+    s_group = np.empty(count, dtype=np.int64)
+    t_src = np.empty(count, dtype=np.float64)
+    p = 0
+    k = 0
+    for g in range(g_n):
+        for i in range(i_n):
+            t = times[g, i]
+            if not math.isfinite(t):
+                continue
+            f = g * n_lat + i
+            slot = pred[g, i]
+            q = slot_q[g, slot]
+            st, node, sg = n - span[q], i - dk[q], src_group[q]
+            ts = time_all[span_max + st, sg * n_lat + node]
+            flat[p] = f
+            if not (memo_t[f] == t and memo_slot[f] == slot and memo_src[f] == ts and (memo_known[f] & need) == need):
+                pos[k] = p
+                slots[k] = slot
+                s_stage[k] = st
+                s_node[k] = node
+                s_group[k] = sg
+                t_src[k] = ts
+                k += 1
+            p += 1
+    return flat, pos[:k], slots[:k], s_stage[:k], s_node[:k], s_group[:k], t_src[:k]
+
+
+@njit
+def stage_verdicts(flat, pos, slots, t_src, bits, times_flat, memo_t, memo_slot, memo_src, memo_bits, memo_known,
+                   keep_bits, out_flat, seen):
+    """Store the rule bits ``bits`` (K,) judged for the states ``flat[pos]`` in the memo, then set ``out_flat``
+    (G I,) bool to each finite state's verdict under ``keep_bits`` and mark the values of (bits & keep_bits) met
+    in ``seen`` (16,)."""
+    for k in range(pos.shape[0]):
+        f = flat[pos[k]]
+        memo_t[f] = times_flat[f]
+        memo_slot[f] = slots[k]
+        memo_src[f] = t_src[k]
+        memo_bits[f] = bits[k]
+        memo_known[f] = keep_bits
+    for p in range(flat.shape[0]):
+        b = memo_bits[flat[p]] & keep_bits
+        seen[b] = True
+        out_flat[flat[p]] = b != 0
 
 
 class CompiledRules:
     """``forbidden_states(problem, problem.duties, ..., keep=keep)`` compiled, for one problem and set of
-    restrictions."""
+    restrictions; ``bits`` gives each restriction's verdict (``rules.rule_bits``)."""
 
     def __init__(self, problem, keep, params=None):
         from workbench.colreg.planning import planning_params
@@ -215,22 +307,33 @@ class CompiledRules:
 
     def forbidden(self, t, x, y, psi, v, onset) -> np.ndarray:
         """Boolean (S,) for own-ship states (arrays (S,)) reached from ``onset`` (t, x, y, psi, v arrays (S,))."""
+        return self._bits(t, x, y, psi, v, onset, self.keep_bits) != 0
+
+    def bits(self, t, x, y, psi, v, onset, vel=None, keep_bits: int = 15) -> np.ndarray:
+        """int8 (S,): the bit of every restriction in ``keep_bits`` (``rules.KEEP_BITS``; default all four) that
+        forbids the state on its own, whatever the restrictions this object keeps (``rules.rule_bits`` compiled).
+        ``vel``: (vx, vy, onset vx, onset vy) arrays (S,) m/s as ``velocities`` gives them, when the caller has
+        them."""
+        return self._bits(t, x, y, psi, v, onset, keep_bits, vel)
+
+    def _bits(self, t, x, y, psi, v, onset, keep_bits: int, vel=None) -> np.ndarray:
         t, x, y, psi, v = (np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (t, x, y, psi, v))
         o_t, o_x, o_y, o_psi, o_v = (np.ascontiguousarray(np.broadcast_to(np.asarray(a, float).reshape(-1),
                                                                           t.shape)) for a in onset)
-        out = np.zeros(t.shape, dtype=bool)
+        out = np.zeros(t.shape, dtype=np.int8)
         if self.all_stationary or t.size == 0:
             return out
+        vx, vy, o_vx, o_vy = vel if vel is not None else (*velocities(v, psi), *velocities(o_v, o_psi))
         p = self.params
         flags, cand = _front(t, psi, v, o_psi, o_v, self.c0, self.v0, self.band, self.big,
-                             float(p.speed_deadband_fraction), float(p.apparent_speed_fraction), self.keep_bits)
+                             float(p.speed_deadband_fraction), float(p.apparent_speed_fraction), keep_bits)
         k = np.flatnonzero(cand)
         if k.size == 0:
             return out
-        ct, cx, cy, cpsi, cv = t[k], x[k], y[k], psi[k], v[k]
+        ct, cx, cy, cpsi, cv, cvx, cvy = t[k], x[k], y[k], psi[k], v[k], vx[k], vy[k]
         bits = np.repeat(self.duty_bits[None, :], k.size, axis=0)
         if self.others.size:
-            ks, cs = _risky_pairs(ct, cx, cy, cpsi, cv, self.tx0, self.ty0, self.tvx, self.tvy, self.others,
+            ks, cs = _risky_pairs(ct, cx, cy, cvx, cvy, self.tx0, self.ty0, self.tvx, self.tvy, self.others,
                                   float(p.tcpa_risk_s), float(p.dcpa_risk_ds * self.ds * (1.0 + 1e-6)))
             if ks.size:
                 bits[ks, self.others[cs]] = self._pair_bits(ct[ks], cx[ks], cy[ks], cpsi[ks], cv[ks], self.others[cs])
@@ -239,11 +342,11 @@ class CompiledRules:
                             - cy[:, None], self.tvx, self.tvy)
             no_port, no_starboard = restricted_sides(rel, cpsi[:, None], p)
             risk = (bits & B_RISK) != 0
-            keep_bits = bits & ~np.int8(B_NO_PORT | B_NO_STARBOARD)
-            bits = np.where(risk, keep_bits | (B_NO_PORT * no_port) | (B_NO_STARBOARD * no_starboard),
+            sides_off = bits & ~np.int8(B_NO_PORT | B_NO_STARBOARD)
+            bits = np.where(risk, sides_off | (B_NO_PORT * no_port) | (B_NO_STARBOARD * no_starboard),
                             bits).astype(np.int8)
-        out[k] = _verdicts(ct, cx, cy, cpsi, cv, o_t[k], o_x[k], o_y[k], o_psi[k], o_v[k], flags[k], bits,
-                           self.tx0, self.ty0, self.tvx, self.tvy, self.c0, self.v0, self.ds, self.keep_bits,
+        out[k] = _verdicts(ct, cx, cy, cvx, cvy, cv, o_t[k], o_x[k], o_y[k], o_vx[k], o_vy[k], o_v[k], flags[k], bits,
+                           self.tx0, self.ty0, self.tvx, self.tvy, self.c0, self.v0, self.ds, keep_bits,
                            self.any_stand_on, self.half, self.gw_range, self.gw_tcpa, self.dcpa_risk, self.so_range,
                            self.so_tcpa)
         return out

@@ -26,8 +26,10 @@ and speed become a straight plan from the own ship that the autopilot follows un
 A re-plan that fails, raises, gives no trajectory or takes longer than ``budget_s`` keeps the previous plan
 (the event log says which and why). The one-off build of a structure the method meets for the first time (the
 plan's ``build_time_s``: a new target count's NLP and its compiled library, decision 50; the DP reports none, its
-move tables are in ``stats``) is not counted against the budget: a ship's system would have them made before
-sailing, and the loop's outcome would otherwise depend on whether this machine's cache had them. The latency
+move tables are in ``stats``) and numba's compilation of a kernel the solve calls for the first time on this
+install (``workbench.jit_timing``: the DP's take about 30 s on a fresh install, decision 51) are not counted
+against the budget: a ship's system would have them made before sailing, and the loop's outcome would otherwise
+depend on whether this machine's caches had them. The latency
 logged is the whole wall time. A plan that is not optimal or feasible (a planner under the colreg policy
 calls a plan infeasible when the COLREG audit of that plan alone, judged as if the encounter began at the re-plan,
 finds a rule broken) is taken only when there is no other plan, or when the current plan meets a predicted zone
@@ -51,6 +53,7 @@ import numpy as np
 from .. import units
 from ..colreg import ColregParams
 from ..errors import ScenarioError
+from ..jit_timing import compile_timer
 from ..plan import Plan, PlanStatus, trajectory_plan
 from ..problem import Policy, Problem, compile_problem
 from ..scenario import OwnShip, Planning, Scenario, Target
@@ -360,13 +363,14 @@ class Replanner:
             return ReplanResult(t_s, reason, None, "past the line", False, time.perf_counter() - clock, 0.0, start,
                                 len(tracks), "the own ship is on the stage line")
         solve_clock = time.perf_counter()
-        plan_rel, warm = self._solve(pb, t0)
+        with compile_timer() as jit:  # numba's first compilation of a kernel: one-off too (module doc)
+            plan_rel, warm = self._solve(pb, t0)
         solve_s = time.perf_counter() - solve_clock
         new = shifted(plan_rel, t0)
         if self.current is not None and t0 > t_s + 1e-9:
             new = splice(self.route, self.name, self.current, new, t0)
         latency = time.perf_counter() - clock
-        build = float(plan_rel.build_time_s or 0.0)  # one-off: not the budget's (module doc)
+        build = float(plan_rel.build_time_s or 0.0) + jit.seconds  # one-off: not the budget's (module doc)
         build = min(build, latency) if math.isfinite(build) and build > 0.0 else 0.0
         accepted, note = self._accept(pb, plan_rel, latency - build, t_s, x, tracks)
         if latency > self.settings.budget_s >= latency - build:  # the build made the difference: say so
