@@ -76,14 +76,14 @@ STUDIES = {
     "sim_imazu": ["workbench", "simulate", *IMAZU, "scenarios/table1.toml", "scenarios/table1_restricted.toml",
                   "--method", SIM_METHODS, "--policy", "colreg", "--behaviour", "cv,colreg,random", "--seed", "1",
                   "--replan-every", "120", "--title", "Closed-loop encounters: the Imazu suite and Table 1"],
-    # the same suite for the DP over five seeds (the radar's errors and the random targets' draws): how much of
-    # sim_imazu's DP rows one seed decides (collocation's five seeds: about 60-70 min on 2 cores after decision 50, an
-    # estimate from sim_imazu's 981 s; a dp + collocation run over seeds 1-5 started with CI on the same cores did 306
-    # of its 720 runs in 32 min, and was stopped)
-    "sim_imazu_dp_seeds": ["workbench", "simulate", *IMAZU, "scenarios/table1.toml", "scenarios/table1_restricted.toml",
-                           "--method", "dp", "--policy", "colreg", "--behaviour", "cv,colreg,random", "--seed", "1-5",
-                           "--replan-every", "120",
-                           "--title", "Closed-loop encounters over five seeds: the DP on the Imazu suite and Table 1"],
+    # the same suite over five seeds (the radar's errors and the random targets' draws) for the two re-planning
+    # methods of issue 17's acceptance: how much of sim_imazu's rows one seed decides (720 runs; it replaced the DP-only
+    # sim_imazu_dp_seeds, which kept `git ls-files reports` within decision 41's 150)
+    "sim_imazu_seeds": ["workbench", "simulate", *IMAZU, "scenarios/table1.toml", "scenarios/table1_restricted.toml",
+                        "--method", "dp,collocation", "--policy", "colreg", "--behaviour", "cv,colreg,random",
+                        "--seed", "1-5", "--replan-every", "120",
+                        "--title", "Closed-loop encounters over five seeds: dp and collocation on the Imazu suite and "
+                                   "Table 1"],
 }
 """Reports made by a study command; rewritten on request (``--only``), not checked."""
 

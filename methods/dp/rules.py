@@ -9,8 +9,9 @@ the stand-on ship keeps her course and speed until the rules let her act. As eve
 state keeps only its least-cost arrival (docs/dp.md).
 
 A state's verdict is the OR of one verdict per restriction kept (``forbidden_states`` tests each on its own), so a
-mask evaluates all four at once (``rule_bits``: one bit each, ``KEEP_BITS``) and ``RuleMemo`` keeps them per state
-of a lattice for the whole solve: the restriction levels the planner tries one after another, and the
+mask judges the restrictions it keeps one bit each (``rule_bits``, ``KEEP_BITS``) and ``RuleMemo`` keeps the bits
+per state of a lattice for the whole solve: the restriction levels the planner tries one after another (each
+keeping fewer), and the
 branch-and-bound passes of each, look up every state that arrives as it did before (same move, same times)
 instead of judging it again. A level whose restrictions judge every state a failed search met as that search's
 did would repeat it (``RuleMask.same_search``), and is not searched (decision 51).
