@@ -309,7 +309,8 @@ class _CompilesInSolve(_SlowFirstBuild):
     def solve(self, problem):
         import time
 
-        event = pytest.importorskip("numba.core.event")
+        from numba.core import event
+
         plan = self.dp.solve(problem)
         with event.trigger_event("numba:compile", data={}):
             time.sleep(self.wall_s)
@@ -319,6 +320,7 @@ class _CompilesInSolve(_SlowFirstBuild):
 def test_numbas_first_compilation_does_not_count_against_the_replan_budget():
     """Decision 51: numba's compilation inside a re-plan (the DP's kernels on a fresh install take about 30 s) is a
     one-off build too: a re-plan over the budget only by it is taken, and the log says so."""
+    pytest.importorskip("numba.core.event")
     from workbench.problem import compile_problem
     from workbench.sim.replan import Replanner, ReplanSettings
 
