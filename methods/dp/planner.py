@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from workbench import units
-from workbench.colreg.planning import PRIORITY, Restriction
+from workbench.colreg.planning import PRIORITY
 from workbench.colreg.verdict import judge_plan, verdict_status
 from workbench.options import Settings, configure, opt
 from workbench.plan import Plan, PlanStatus, trajectory_plan
@@ -38,9 +38,8 @@ slack doubling from 0.5 % to 64 % until a path is found; then one pass without a
 SHORTCUTS = True
 """Decision 51's shortcuts through the restriction levels of a colreg solve: rule bits shared by the levels of a
 lattice (``rules.RuleMemo``), a level that would repeat the last failed search not searched
-(``RuleMask.same_search``), the unbounded pass of a level before the last forbidding zone entries (``search``'s
-``report_failure``), and a level without "readily apparent" starting its bounds at 0.5 % (``DUTY_SLACK``). Each
-leaves every plan as it was; tests/test_dp_rules.py turns them off to check that."""
+(``RuleMask.same_search``), and the unbounded pass of a level before the last forbidding zone entries (``search``'s
+``report_failure``). Each leaves every plan as it was; tests/test_dp_rules.py turns them off to check that."""
 
 DUTY_SLACK = 0.16
 """First slack when the problem has COLREG duties (the colreg policy): an alteration of 30 deg or more for a few
@@ -48,9 +47,9 @@ minutes, and the way back, cost several per cent of the straight run, so the tig
 path. Measured (CPU time, median of 5, default mesh): Table 1 (J 14 % above the straight run) 57 ms from 4 %
 (3 passes), 26 ms from 8 %, 20 ms from 16 % (1 pass), 32 ms from 32 %; over Table 1, head_on, crossing_give_way,
 imazu06 and imazu10, 16 % is the fastest start (393 ms against 404, 505 and 693 ms). The plans are the same
-from every start (branch and bound only prunes). A level that has dropped "readily apparent" allows small
-alterations and starts at 0.5 % as the paper policy does (decision 51: imazu19's 32 recorded loop re-plans 7.8 s
-of CPU against 13.8 s from 16 %)."""
+from every start (branch and bound only prunes). Every restriction level starts here, also one that has dropped
+"readily apparent" (decision 51 tried 0.5 % there: faster on imazu19's re-plans, slower where the plan is found at
+16 %, as in two paper reports' colreg rows)."""
 
 
 @dataclass(frozen=True)
@@ -230,9 +229,7 @@ class DynamicProgramming:
         straight_s = (reach - grid.along0_m + abs(grid.cross0_m)) / problem.speed0_ms
         penalty = math.inf if self.zones.strict else float(self.zones.penalty_s)
         passes = 0
-        # a level that allows small alterations (readily apparent dropped) starts as the paper policy does
-        tight = mask is not None and (Restriction.APPARENT in mask.keep or not SHORTCUTS)
-        slacks = [x for x in BOUND_SLACKS if x >= DUTY_SLACK] if tight else list(BOUND_SLACKS)
+        slacks = [x for x in BOUND_SLACKS if x >= DUTY_SLACK] if mask is not None else list(BOUND_SLACKS)
         for slack in (*slacks, None):
             bound = math.inf if slack is None else straight_s * (1.0 + slack)
             last = math.inf if mask is not None and not report_failure else penalty
