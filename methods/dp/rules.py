@@ -82,7 +82,6 @@ class RuleMask:
         """Rule bits judged so far on this lattice (shared with the other levels' masks of the solve)."""
         self.compiled = None
         """``rules_kernel.CompiledRules`` (the same bits as ``rule_bits``, compiled) when ``compiled``."""
-        self._src_group = self._span = self._dk = None
         if compiled:
             from .rules_kernel import CompiledRules
 
@@ -95,12 +94,14 @@ class RuleMask:
         """(G, 1) speed (m/s) of each group."""
         self.cross = grid.cross_m(np.arange(grid.n_lateral))[None, :]
         """(1, I) cross-track position (m) of each node."""
-        self.vel = None
-        """(vx, vy) (G,) m/s of each group (``rules_kernel.velocities``), for the compiled mask."""
+        self.vel = self.src_group = None
+        """For the compiled mask: (vx, vy) (G,) m/s of each group (``rules_kernel.velocities``), and the group
+        (speed, heading) each move (Q,) starts in."""
         if self.compiled is not None:
             from .rules_kernel import velocities
 
             self.vel = velocities(np.ascontiguousarray(self.v[:, 0]), np.ascontiguousarray(self.psi[:, 0]))
+            self.src_group = table.k_from * grid.n_headings + table.m_from
 
     def forbidden(self, n: int, times: np.ndarray, pred: np.ndarray, time_all: np.ndarray, span_max: int) -> np.ndarray:
         """Boolean (G, I): the finite states of stage n (arrival times ``times`` (G, I), +inf where unreachable)
@@ -140,16 +141,11 @@ class RuleMask:
         from .rules_kernel import stage_todo, stage_verdicts
 
         grid, lay = self.grid, self.lay
-        if self._src_group is None:
-            self._src_group = np.ascontiguousarray(self.table.k_from * grid.n_headings + self.table.m_from,
-                                                   dtype=np.int64)
-            self._span = np.ascontiguousarray(self.table.span, dtype=np.int64)
-            self._dk = np.ascontiguousarray(self.table.dk, dtype=np.int64)
         k_t, k_slot, k_src, k_bits, k_known = self.memo.stage(n)
         times = np.ascontiguousarray(times)
         flat, pos, slots, src_stage, src_i, src_g, t_src = stage_todo(
-            n, times, np.ascontiguousarray(pred), time_all, span_max, lay.slot_q, self._span, self._dk,
-            self._src_group, grid.n_lateral, k_t, k_slot, k_src, k_known, self.bits)
+            n, times, np.ascontiguousarray(pred), time_all, span_max, lay.slot_q, self.table.span, self.table.dk,
+            self.src_group, grid.n_lateral, k_t, k_slot, k_src, k_known, self.bits)
         if flat.size == 0:
             return out
         bits = np.zeros(0, dtype=np.int8)

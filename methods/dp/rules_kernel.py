@@ -18,10 +18,10 @@ import numpy as np
 
 from workbench import units
 from workbench.colreg.encounters import Encounter, classify
-from workbench.colreg.planning import RETURN_FAN_DEG, _Relative, restricted_sides
+from workbench.colreg.planning import PRIORITY, RETURN_FAN_DEG, _Relative, restricted_sides
 
 from .kernel import njit
-from .rules import KEEP_BITS
+from .rules import keep_bits as bits_of
 
 B_RISK, B_GIVE_WAY, B_STAND_ON, B_NO_PORT, B_NO_STARBOARD = 1, 2, 4, 8, 16
 """Bits of a (state, target) duty: at risk (a duty applies), give way, stand on, no port turn, no starboard turn."""
@@ -280,7 +280,7 @@ class CompiledRules:
 
         self.problem, self.params = problem, params or planning_params(problem)
         p = self.params
-        self.keep_bits = sum(KEEP_BITS[r] for r in keep)
+        self.keep_bits = bits_of(keep)
         a = problem.target_arrays()
         self.tx0, self.ty0, self.tvx, self.tvy = (np.ascontiguousarray(a[k]) for k in ("x0_m", "y0_m", "vx_ms",
                                                                                             "vy_ms"))
@@ -309,12 +309,12 @@ class CompiledRules:
         """Boolean (S,) for own-ship states (arrays (S,)) reached from ``onset`` (t, x, y, psi, v arrays (S,))."""
         return self._bits(t, x, y, psi, v, onset, self.keep_bits) != 0
 
-    def bits(self, t, x, y, psi, v, onset, vel=None, keep_bits: int = 15) -> np.ndarray:
-        """int8 (S,): the bit of every restriction in ``keep_bits`` (``rules.KEEP_BITS``; default all four) that
+    def bits(self, t, x, y, psi, v, onset, vel=None, keep_bits: int | None = None) -> np.ndarray:
+        """int8 (S,): the bit of every restriction in ``keep_bits`` (``rules.KEEP_BITS``; None: all four) that
         forbids the state on its own, whatever the restrictions this object keeps (``rules.rule_bits`` compiled).
         ``vel``: (vx, vy, onset vx, onset vy) arrays (S,) m/s as ``velocities`` gives them, when the caller has
         them."""
-        return self._bits(t, x, y, psi, v, onset, keep_bits, vel)
+        return self._bits(t, x, y, psi, v, onset, bits_of(PRIORITY) if keep_bits is None else keep_bits, vel)
 
     def _bits(self, t, x, y, psi, v, onset, keep_bits: int, vel=None) -> np.ndarray:
         t, x, y, psi, v = (np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (t, x, y, psi, v))
