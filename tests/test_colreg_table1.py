@@ -76,3 +76,22 @@ def test_the_papers_least_time_plans_are_flagged_for_target1(method, shape):
     reasons = " | ".join(f.reason for f in t1.findings)
     assert t1.crossed_ahead is True and t1.pass_side is PassSide.STARBOARD
     assert "to port" in reasons and "crossing ahead" in reasons and "not readily apparent" in reasons
+
+
+@pytest.mark.parametrize("visibility", ["good", "restricted"])
+def test_every_target_is_judged_as_when_audited_alone(table1, visibility):
+    """The audit classifies all targets in one call (audit.py): each target's encounter, classes over time, closest
+    approach and pass are the ones an audit against that target alone gives (findings may differ: a give-way duty
+    to one target changes what is asked of the own ship towards another)."""
+    from colreg_paths import TargetMotion
+
+    path = sail([hold(30), turn(60), hold(1500), turn(-60), hold(1200)])
+    targets = [TargetMotion.straight(tr, path[0]) for tr in table1.targets]
+    together = audit(table1, path, targets, visibility=visibility)
+    for tg in targets:
+        a, b = together.encounter(tg.id), audit(table1, path, [tg], visibility=visibility).encounter(tg.id)
+        assert (a.encounter, a.judged_as, a.role, a.changes, a.pass_side, a.crossed_ahead) == \
+            (b.encounter, b.judged_as, b.role, b.changes, b.pass_side, b.crossed_ahead)
+        assert (a.min_distance_m, a.t_min_distance_s, a.no_action_cpa_m, a.no_action_tcpa_s) == \
+            (b.min_distance_m, b.t_min_distance_s, b.no_action_cpa_m, b.no_action_tcpa_s)
+    assert len({e.judged_as for e in together.encounters}) >= 3  # the targets are not all alike

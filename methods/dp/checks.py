@@ -129,7 +129,9 @@ def check_from_stage(n, grid, table, lay, checker, geo, c_row, t_row, pending, c
         done, done_t, owner, dest, eid = entry
         pos = np.minimum(np.searchsorted(done, fin), done.size - 1)
         known = (done[pos] == fin) & (done_t[pos] == t_row[fin])
-        reuse = np.isin(owner, fin[known])
+        member = np.zeros(c_row.size, dtype=bool)  # set membership over the stage's states (np.isin's answer)
+        member[fin[known]] = True
+        reuse = member[owner]
         for st in np.unique(dest[reuse]):
             pending.setdefault(int(st), []).append(eid[reuse & (dest == st)])
         fin = fin[~known]
@@ -142,8 +144,9 @@ def check_from_stage(n, grid, table, lay, checker, geo, c_row, t_row, pending, c
     if cache is not None:
         if entry is not None:  # states re-checked at another time replace their old results
             old_done, old_t, old_owner, old_dest, old_eid = entry
-            keep_old = ~np.isin(old_done, fin)
-            keep_pen = ~np.isin(old_owner, fin)
+            member = np.zeros(c_row.size, dtype=bool)
+            member[fin] = True
+            keep_old, keep_pen = ~member[old_done], ~member[old_owner]
             done = np.concatenate([old_done[keep_old], fin])
             order = np.argsort(done, kind="stable")
             entry = (done[order], np.concatenate([old_t[keep_old], t_row[fin]])[order],

@@ -39,7 +39,8 @@ SHORTCUTS = True
 """Decision 51's shortcuts through the restriction levels of a colreg solve: rule bits shared by the levels of a
 lattice (``rules.RuleMemo``), a level that would repeat the last failed search not searched
 (``RuleMask.same_search``), and the unbounded pass of a level before the last forbidding zone entries (``search``'s
-``report_failure``). Each leaves every plan as it was; tests/test_dp_rules.py turns them off to check that."""
+``report_failure``), after only its first bounded pass (decision 52). Each leaves every plan as it was;
+tests/test_dp_rules.py turns them off to check that."""
 
 DUTY_SLACK = 0.16
 """First slack when the problem has COLREG duties (the colreg policy): an alteration of 30 deg or more for a few
@@ -50,6 +51,24 @@ imazu06 and imazu10, 16 % is the fastest start (393 ms against 404, 505 and 693 
 from every start (branch and bound only prunes). Every restriction level starts here, also one that has dropped
 "readily apparent" (decision 51 tried 0.5 % there: faster on imazu19's re-plans, slower where the plan is found at
 16 %, as in two paper reports' colreg rows)."""
+
+
+HINT_SLACK = 0.03
+"""A warm re-plan's first bound: the J its hint expects (``BoundHint``) plus 3 %; when no path is within it the passes
+go on with the slacks' bounds above it. A re-plan's J differs from the previous plan's by 1-10 % (new tracks, a
+level kept or dropped). Measured on the loop's re-plans (median wall time, min of 5, seed 1; decision 52): on
+Table 1 with cv targets 1 %, 3 % and 5 % gave 28.3, 22.2 and 24.3 ms against 28.5 ms without a hint, and 3 % was
+faster than 5 % on Table 1 with colreg targets, imazu19 cv and imazu12 random too."""
+
+
+@dataclass(frozen=True)
+class BoundHint:
+    """A DP warm start (the closed loop's, ``DynamicProgramming.warm_start``): the J (s) the re-plan is expected to
+    find, the previous plan's lattice J less the time since it was made. It only sets the first branch-and-bound
+    pass (``HINT_SLACK``): bounds only prune, so a hint, right or wrong, leaves the plan as it is and changes the
+    solve's time."""
+
+    j_s: float
 
 
 @dataclass(frozen=True)
@@ -149,6 +168,9 @@ class DynamicProgramming:
     """
 
     name = "dp"
+    warm_exact = True
+    """A warm start (``BoundHint``) changes the solve's time, never its plan: the closed loop does not solve a re-plan
+    that failed with one again without it."""
     lattice: Lattice = field(default_factory=Lattice)
     moves: Moves = field(default_factory=Moves)
     zones: ZoneHandling = field(default_factory=ZoneHandling)
@@ -210,7 +232,7 @@ class DynamicProgramming:
                        compiled=self.compiled, mask=mask)
 
     def search(self, problem, grid, table, lay, checker, forbidden, totals, cache=None, mask=None,
-               report_failure: bool = True) -> tuple:
+               report_failure: bool = True, hint_s: float | None = None) -> tuple:
         """Branch and bound: recursions with growing bounds on J, then one without a bound.
 
         The bounded passes forbid zone-entering moves: while a penalty-free path exists its J is
@@ -221,7 +243,13 @@ class DynamicProgramming:
         too: by the same argument it gives the penalty pass's path when there is a penalty-free one,
         and otherwise the level fails either way; forbidding, the mask and the zones leave few states
         alive, where the penalty pass judges every state of the lattice (Table 1's re-plans: about 1
-        ms against 15-30 ms, decision 51). Returns (forward result, stage, state, J, passes).
+        ms against 15-30 ms, decision 51). Such a level also skips the bounded passes after the first: a level
+        that fails, fails every one of them, and the unbounded pass forbidding entries gives the least-J
+        zone-free path the bounded passes would have found (a bound only prunes states that cannot be on a path
+        within it; decision 52). ``hint_s`` (a warm re-plan's ``BoundHint``): the first pass is bounded by it plus
+        ``HINT_SLACK``, before the first slack's bound when that is tighter, instead of the slacks' bounds below
+        the hint when the hint is above the first (passes that would prune the path it expects). Returns (forward
+        result, stage, state, J, passes).
         """
         # the straight run from the start to the last stage (from a start off the route: the stages left plus the
         # way back to the course line, a guide for the bound passes only)
@@ -230,10 +258,18 @@ class DynamicProgramming:
         penalty = math.inf if self.zones.strict else float(self.zones.penalty_s)
         passes = 0
         slacks = [x for x in BOUND_SLACKS if x >= DUTY_SLACK] if mask is not None else list(BOUND_SLACKS)
-        for slack in (*slacks, None):
-            bound = math.inf if slack is None else straight_s * (1.0 + slack)
-            last = math.inf if mask is not None and not report_failure else penalty
-            fw = self.forward_pass(grid, table, lay, checker, math.inf if slack is not None else last, forbidden,
+        bounds = [straight_s * (1.0 + x) for x in slacks]
+        if hint_s is not None and math.isfinite(hint_s):  # a warm re-plan: from the J the hint expects
+            start = hint_s * (1.0 + HINT_SLACK)
+            if start < bounds[0]:
+                bounds.insert(0, start)
+            elif hint_s > bounds[0]:  # not within the first slack's bound: the bounds below it would fail
+                bounds = [start] + [b for b in bounds if b > start]
+        if mask is not None and not report_failure:
+            bounds = bounds[:1]  # then straight to the unbounded pass, forbidding: the same optimum (decision 52)
+        last = math.inf if mask is not None and not report_failure else penalty
+        for bound in (*bounds, math.inf):
+            fw = self.forward_pass(grid, table, lay, checker, math.inf if math.isfinite(bound) else last, forbidden,
                                    bound=bound, speed0_ms=problem.speed0_ms, cache=cache, mask=mask)
             passes += 1
             for key in totals:
@@ -267,9 +303,9 @@ class DynamicProgramming:
         return status, f"{msg}; {note}", "unjudged" if verdict.error else "broken"
 
     def _search_and_repair(self, problem, grid, table, lay, checker, fine, totals, cache, mask,
-                           report_failure: bool = True) -> _Outcome:
+                           report_failure: bool = True, hint_s: float | None = None) -> _Outcome:
         """Branch and bound, then the fine re-check of the chosen path and its repairs (see the class doc).
-        ``report_failure``: as ``search``'s (False: the outcome is read only if it is OPTIMAL)."""
+        ``report_failure``, ``hint_s``: as ``search``'s (False: the outcome is read only if it is OPTIMAL)."""
         forbidden: dict[int, list[np.ndarray]] = {}
         repairs = passes = n_pen = 0
         search_s = 0.0
@@ -277,7 +313,7 @@ class DynamicProgramming:
         while True:
             clock = time.perf_counter()
             fw, stage, state, j_dp, n_pass = self.search(problem, grid, table, lay, checker, forbidden, totals, cache,
-                                                         mask, report_failure)
+                                                         mask, report_failure, hint_s)
             search_s += time.perf_counter() - clock
             passes += n_pass
             complete = state >= 0
@@ -315,7 +351,20 @@ class DynamicProgramming:
         return _Outcome(status, msg, steps, states, controls, stage, state, fw, j_dp, complete, repairs, passes,
                         n_pen, search_s)
 
+    def warm_start(self, details: BoundHint | None, dt_s: float) -> BoundHint | None:
+        """The warm start of a re-plan ``dt_s`` seconds after the solve whose ``details`` these are (the closed loop,
+        ``workbench.sim.replan``): the J that solve found less ``dt_s``, or None."""
+        if details is None or not math.isfinite(details.j_s) or details.j_s - dt_s <= 0.0:
+            return None
+        return BoundHint(details.j_s - dt_s)
+
     def solve(self, problem) -> Plan:
+        return self.solve_with_details(problem)[0]
+
+    def solve_with_details(self, problem, warm: BoundHint | None = None) -> tuple[Plan, BoundHint | None]:
+        """(plan, its lattice J as the next re-plan's warm start (``warm_start``), None without a complete path);
+        ``warm``: this re-plan's ``BoundHint`` (it sets only the first bound of every search: the same plan)."""
+        hint_s = warm.j_s if warm is not None else None
         if self.compiled:
             note_first_compile()  # one line on stderr when numba's cache is empty (a first run after install)
         start = time.perf_counter()
@@ -360,7 +409,8 @@ class DynamicProgramming:
                     rule_evaluations += memo.evaluated
                     memo = RuleMemo(grid.states_per_stage)
                 mask = RuleMask(problem, grid, table, lay, keep, self.compiled, memo) if keep is not None else None
-                out = self._search_and_repair(problem, grid, table, lay, checker, fine, totals, cache, mask, final)
+                out = self._search_and_repair(problem, grid, table, lay, checker, fine, totals, cache, mask, final,
+                                              hint_s)
                 if out.status is PlanStatus.OPTIMAL:
                     break
             rule_evaluations += memo.evaluated
@@ -404,5 +454,8 @@ class DynamicProgramming:
                          rule_evaluations=rule_evaluations, colreg_levels_skipped=skipped,
                          lattice_widened=widened, colreg_audit=audit,
                          colreg_duties={str(d.target_id): d.encounter.value for d in problem.duties})
-        return trajectory_plan(problem, self.name, states, controls[:-1] if len(controls) > 1 else controls,
-                               status, time.perf_counter() - start, message=msg, stats=stats, iterations=passes)
+        if warm is not None:
+            stats.update(warm_bound_s=hint_s)
+        plan = trajectory_plan(problem, self.name, states, controls[:-1] if len(controls) > 1 else controls, status,
+                               time.perf_counter() - start, message=msg, stats=stats, iterations=passes)
+        return plan, (BoundHint(float(j_dp)) if complete and math.isfinite(j_dp) else None)

@@ -19,6 +19,8 @@ did would repeat it (``RuleMask.same_search``), and is not searched (decision 51
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from workbench.colreg.planning import PRIORITY, Restriction, forbidden_states
@@ -94,13 +96,16 @@ class RuleMask:
         """(G, 1) speed (m/s) of each group."""
         self.cross = grid.cross_m(np.arange(grid.n_lateral))[None, :]
         """(1, I) cross-track position (m) of each node."""
-        self.vel = self.src_group = None
-        """For the compiled mask: (vx, vy) (G,) m/s of each group (``rules_kernel.velocities``), and the group
-        (speed, heading) each move (Q,) starts in."""
+        self.sin0, self.cos0 = math.sin(grid.course0_rad), math.cos(grid.course0_rad)
+        """sin and cos of the initial course (``Grid.to_world``'s)."""
+        self.groups = self.src_group = None
+        """For the compiled mask: (course rad, speed m/s, vx, vy m/s) arrays (G,) of each group (velocities from
+        ``rules_kernel.velocities``), and the group (speed, heading) each move (Q,) starts in."""
         if self.compiled is not None:
             from .rules_kernel import velocities
 
-            self.vel = velocities(np.ascontiguousarray(self.v[:, 0]), np.ascontiguousarray(self.psi[:, 0]))
+            g_psi, g_v = np.ascontiguousarray(self.psi[:, 0]), np.ascontiguousarray(self.v[:, 0])
+            self.groups = (g_psi, g_v, *velocities(g_v, g_psi))
             self.src_group = table.k_from * grid.n_headings + table.m_from
 
     def forbidden(self, n: int, times: np.ndarray, pred: np.ndarray, time_all: np.ndarray, span_max: int) -> np.ndarray:
@@ -138,7 +143,7 @@ class RuleMask:
     def _forbidden_compiled(self, n, times, pred, time_all, span_max, out) -> np.ndarray:
         """``forbidden`` with its keys, memo look-ups and stores in two compiled calls (``rules_kernel.stage_todo``,
         ``stage_verdicts``): the same verdicts, without some twenty array operations a stage."""
-        from .rules_kernel import stage_todo, stage_verdicts
+        from .rules_kernel import lattice_states, stage_todo, stage_verdicts
 
         grid, lay = self.grid, self.lay
         k_t, k_slot, k_src, k_bits, k_known = self.memo.stage(n)
@@ -149,10 +154,11 @@ class RuleMask:
         if flat.size == 0:
             return out
         bits = np.zeros(0, dtype=np.int8)
-        if pos.size:
-            f = flat[pos]
-            g, i = np.divmod(f, grid.n_lateral)
-            bits = self._evaluate(n, g, i, times.reshape(-1)[f], src_stage, src_i, src_g, t_src)
+        if pos.size:  # the states and their onsets in one compiled call, then the rules (``_evaluate``'s)
+            states = lattice_states(n, flat, pos, src_stage, src_i, src_g, t_src, times.reshape(-1), grid.n_lateral,
+                                    grid.centre, grid.along0_m, grid.dx_m, grid.cross0_m, grid.dy_m, self.sin0,
+                                    self.cos0, *self.groups)
+            bits = self.compiled.judge(*states, self.bits)
             self.memo.evaluated += pos.size
         stage_verdicts(flat, pos, slots, t_src, bits, times.reshape(-1), k_t, k_slot, k_src, k_bits, k_known,
                        self.bits, out.reshape(-1), self.seen)
@@ -167,13 +173,10 @@ class RuleMask:
 
     def _evaluate(self, n, g, i, t_arr, src_stage, src_i, src_g, t_src) -> np.ndarray:
         """The rule bits (``rule_bits``) of the restrictions kept, for states (g, i) of stage n arriving at
-        ``t_arr`` by moves that start at (``src_stage``, ``src_i``, group ``src_g``) at ``t_src``."""
+        ``t_arr`` by moves that start at (``src_stage``, ``src_i``, group ``src_g``) at ``t_src`` (the numpy path;
+        the compiled one is ``rules_kernel.lattice_states`` and ``CompiledRules.judge``)."""
         grid = self.grid
         x, y = grid.to_world(grid.along_m(n), self.cross[0, i])
         xs, ys = grid.to_world(grid.along_m(src_stage), self.cross[0, src_i])
         onset = (t_src, xs, ys, self.psi[src_g, 0], self.v[src_g, 0])
-        if self.compiled is not None:
-            gvx, gvy = self.vel
-            return self.compiled.bits(t_arr, x, y, self.psi[g, 0], self.v[g, 0], onset,
-                                      (gvx[g], gvy[g], gvx[src_g], gvy[src_g]), self.bits)
         return rule_bits(self.problem, t_arr, x, y, self.psi[g, 0], self.v[g, 0], onset, self.keep)

@@ -126,6 +126,51 @@ def _risky_pairs(t, x, y, vx, vy, tx0, ty0, tvx, tvy, others, tcpa_risk, dcpa_li
 
 
 @njit
+def _candidates(t, x, y, psi, v, vx, vy, o_t, o_x, o_y, o_psi, o_v, o_vx, o_vy, c0, v0, band, big, sdb, asf,
+                keep_bits, tx0, ty0, tvx, tvy, others, tcpa_risk, dcpa_lim):
+    """``_front`` and ``_risky_pairs`` in one call: the candidates' indices k (C,) int64 and their states (every
+    input array taken at k, in the order of the inputs, then their flags), with the (candidate, column of
+    ``others``) pairs at risk (int64 arrays)."""
+    flags, cand = _front(t, psi, v, o_psi, o_v, c0, v0, band, big, sdb, asf, keep_bits)
+    k = np.flatnonzero(cand)
+    ct, cx, cy, cvx, cvy = t[k], x[k], y[k], vx[k], vy[k]
+    if others.shape[0]:
+        ks, cs = _risky_pairs(ct, cx, cy, cvx, cvy, tx0, ty0, tvx, tvy, others, tcpa_risk, dcpa_lim)
+    else:
+        ks, cs = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return (k, ct, cx, cy, psi[k], v[k], cvx, cvy, o_t[k], o_x[k], o_y[k], o_psi[k], o_v[k], o_vx[k], o_vy[k],
+            flags[k], ks, cs)
+
+
+@njit
+def lattice_states(n, flat, pos, src_stage, src_i, src_g, t_src, times_flat, n_lat, centre, along0, dx, cross0, dy,
+                   sin0, cos0, g_psi, g_v, g_vx, g_vy):
+    """The states ``flat[pos]`` of stage n (flat (G I) indices) and the starts of the moves that reach them
+    (stage, node, group, time (K,)): (t, x, y, psi, v, vx, vy) of each and of its start (K,) arrays (s, m, rad,
+    m/s), with ``grid.Grid``'s arithmetic (``along_m``, ``cross_m``, ``to_world``; ``sin0``, ``cos0`` of the
+    initial course) and the (speed, heading) groups' courses, speeds and velocities ``g_*`` (G,)."""
+    m = pos.shape[0]
+    out = np.empty((14, m))
+    along = along0 + n * dx
+    for k in range(m):
+        f = flat[pos[k]]
+        g, i = f // n_lat, f % n_lat
+        cross = cross0 + (i - centre) * dy
+        s_along = along0 + src_stage[k] * dx
+        s_cross = cross0 + (src_i[k] - centre) * dy
+        sg = src_g[k]
+        out[0, k] = times_flat[f]
+        out[1, k] = along * sin0 + cross * cos0
+        out[2, k] = along * cos0 - cross * sin0
+        out[3, k], out[4, k], out[5, k], out[6, k] = g_psi[g], g_v[g], g_vx[g], g_vy[g]
+        out[7, k] = t_src[k]
+        out[8, k] = s_along * sin0 + s_cross * cos0
+        out[9, k] = s_along * cos0 - s_cross * sin0
+        out[10, k], out[11, k], out[12, k], out[13, k] = g_psi[sg], g_v[sg], g_vx[sg], g_vy[sg]
+    return out
+
+
+@njit
 def _clear(dx, dy, tvx, tvy, tcpa_now, v, c0, half):
     """``_Relative.clear`` for one pair (before the CPA it is never clear: the bearing is not needed then)."""
     if tcpa_now > 0.0:
@@ -155,21 +200,28 @@ def _verdicts(t, x, y, vx, vy, v, o_t, o_x, o_y, o_vx, o_vy, o_v, flags, bits, t
         need_starboard = (keep_bits & 1) != 0 and (f & 8) != 0
         need_late = (keep_bits & 4) != 0 and (f & 1) != 0
         need_early = any_stand_on and (keep_bits & 8) != 0 and (f & 2) != 0 and (f & 1) == 0
+        need_apparent = (keep_bits & 2) != 0 and (f & 16) != 0
         no_port = no_starboard = late = early = gw_any = active_any = False
         for j in range(n_j):
             bj = bits[k, j]
             if not (bj & B_RISK):
                 continue
+            # a pair is tested only if a verdict still open reads it (the verdicts are those of testing them all)
+            want_port = need_port and not no_port and (bj & B_NO_PORT) != 0
+            want_starboard = need_starboard and not no_starboard and (bj & B_NO_STARBOARD) != 0
+            may_give_way = (bj & B_GIVE_WAY) != 0
+            want_gw = may_give_way and ((need_late and not late) or (need_early and not gw_any))
+            want_early = need_early and not early and (bj & B_STAND_ON) != 0
+            if not (want_port or want_starboard or want_gw or want_early or (need_apparent and not active_any)):
+                continue
             dx = tx0[j] + tvx[j] * t[k] - x[k]
             dy = ty0[j] + tvy[j] * t[k] - y[k]
             tc = _tcpa(dx, dy, tvx[j] - ovx, tvy[j] - ovy)
             active = not _clear(dx, dy, tvx[j], tvy[j], tc, v[k], c0, half)
-            gw = active and (bj & B_GIVE_WAY) != 0
+            gw = active and may_give_way
             gw_any = gw_any or gw
             active_any = active_any or active
-            want_port = need_port and not no_port and (bj & B_NO_PORT) != 0
-            want_starboard = need_starboard and not no_starboard and (bj & B_NO_STARBOARD) != 0
-            want_early = need_early and not early and active and (bj & B_STAND_ON) != 0
+            want_early = want_early and active
             if want_port or want_starboard or want_early:
                 odx = tx0[j] + tvx[j] * o_t[k] - o_x[k]
                 ody = ty0[j] + tvy[j] * o_t[k] - o_y[k]
@@ -320,23 +372,27 @@ class CompiledRules:
         t, x, y, psi, v = (np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (t, x, y, psi, v))
         o_t, o_x, o_y, o_psi, o_v = (np.ascontiguousarray(np.broadcast_to(np.asarray(a, float).reshape(-1),
                                                                           t.shape)) for a in onset)
+        if self.all_stationary or t.size == 0:
+            return np.zeros(t.shape, dtype=np.int8)
+        vx, vy, o_vx, o_vy = vel if vel is not None else (*velocities(v, psi), *velocities(o_v, o_psi))
+        return self.judge(t, x, y, psi, v, vx, vy, o_t, o_x, o_y, o_psi, o_v, o_vx, o_vy, keep_bits)
+
+    def judge(self, t, x, y, psi, v, vx, vy, o_t, o_x, o_y, o_psi, o_v, o_vx, o_vy, keep_bits: int) -> np.ndarray:
+        """``bits`` of states given as contiguous float arrays (S,): (t, x, y, psi, v, vx, vy) of each and of its
+        onset (``lattice_states`` gives them for the lattice's masks)."""
         out = np.zeros(t.shape, dtype=np.int8)
         if self.all_stationary or t.size == 0:
             return out
-        vx, vy, o_vx, o_vy = vel if vel is not None else (*velocities(v, psi), *velocities(o_v, o_psi))
         p = self.params
-        flags, cand = _front(t, psi, v, o_psi, o_v, self.c0, self.v0, self.band, self.big,
-                             float(p.speed_deadband_fraction), float(p.apparent_speed_fraction), keep_bits)
-        k = np.flatnonzero(cand)
+        (k, ct, cx, cy, cpsi, cv, cvx, cvy, c_ot, c_ox, c_oy, _, c_ov, c_ovx, c_ovy, flags, ks, cs) = _candidates(
+            t, x, y, psi, v, vx, vy, o_t, o_x, o_y, o_psi, o_v, o_vx, o_vy, self.c0, self.v0, self.band, self.big,
+            float(p.speed_deadband_fraction), float(p.apparent_speed_fraction), keep_bits, self.tx0, self.ty0,
+            self.tvx, self.tvy, self.others, float(p.tcpa_risk_s), float(p.dcpa_risk_ds * self.ds * (1.0 + 1e-6)))
         if k.size == 0:
             return out
-        ct, cx, cy, cpsi, cv, cvx, cvy = t[k], x[k], y[k], psi[k], v[k], vx[k], vy[k]
         bits = np.repeat(self.duty_bits[None, :], k.size, axis=0)
-        if self.others.size:
-            ks, cs = _risky_pairs(ct, cx, cy, cvx, cvy, self.tx0, self.ty0, self.tvx, self.tvy, self.others,
-                                  float(p.tcpa_risk_s), float(p.dcpa_risk_ds * self.ds * (1.0 + 1e-6)))
-            if ks.size:
-                bits[ks, self.others[cs]] = self._pair_bits(ct[ks], cx[ks], cy[ks], cpsi[ks], cv[ks], self.others[cs])
+        if ks.size:
+            bits[ks, self.others[cs]] = self._pair_bits(ct[ks], cx[ks], cy[ks], cpsi[ks], cv[ks], self.others[cs])
         if self.restricted:  # rule 19(d) by the sector at the state (numpy: the audit's bearings, rounded as there)
             rel = _Relative(self.tx0 + self.tvx * ct[:, None] - cx[:, None], self.ty0 + self.tvy * ct[:, None]
                             - cy[:, None], self.tvx, self.tvy)
@@ -345,7 +401,7 @@ class CompiledRules:
             sides_off = bits & ~np.int8(B_NO_PORT | B_NO_STARBOARD)
             bits = np.where(risk, sides_off | (B_NO_PORT * no_port) | (B_NO_STARBOARD * no_starboard),
                             bits).astype(np.int8)
-        out[k] = _verdicts(ct, cx, cy, cvx, cvy, cv, o_t[k], o_x[k], o_y[k], o_vx[k], o_vy[k], o_v[k], flags[k], bits,
+        out[k] = _verdicts(ct, cx, cy, cvx, cvy, cv, c_ot, c_ox, c_oy, c_ovx, c_ovy, c_ov, flags, bits,
                            self.tx0, self.ty0, self.tvx, self.tvy, self.c0, self.v0, self.ds, keep_bits,
                            self.any_stand_on, self.half, self.gw_range, self.gw_tcpa, self.dcpa_risk, self.so_range,
                            self.so_tcpa)

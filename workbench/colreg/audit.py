@@ -25,6 +25,8 @@ START_SPEED_TOLERANCE_MS = units.kn_to_ms(0.1)
 """... and at its initial speed within 0.1 kn; otherwise it is a plan of another encounter."""
 DEFAULT_PARAMS = ColregParams()
 """The default settings (frozen, so one shared instance is safe)."""
+_AT_RISK = np.array([e.at_risk for e in ENCOUNTERS], dtype=bool)
+"""Whether the class of each code (``ENCOUNTERS[code]``) is one at risk of collision."""
 
 
 def _own_arrays(t_s, x_m, y_m, psi_rad, v_m_s) -> tuple[np.ndarray, ...]:
@@ -91,7 +93,7 @@ def audit_trajectory(t_s, x_m, y_m, psi_rad, v_m_s, targets: Sequence[TargetMoti
         seen[tg.id] = i
         if tg.n_samples != t.size:
             raise AuditError(f"targets[{i}] (id {tg.id}).t_s: {tg.n_samples} samples, the own ship has {t.size}")
-        if not np.allclose(tg.t_s, t, rtol=0.0, atol=1e-6):
+        if not (np.array_equal(tg.t_s, t) or np.allclose(tg.t_s, t, rtol=0.0, atol=1e-6)):
             k = int(np.flatnonzero(~np.isclose(tg.t_s, t, rtol=0.0, atol=1e-6))[0])
             raise AuditError(f"targets[{i}] (id {tg.id}).t_s[{k}]: {tg.t_s[k]!r} s, the own ship's sample is at "
                              f"{t[k]!r} s (sample the targets at the own ship's times)")
@@ -101,25 +103,31 @@ def audit_trajectory(t_s, x_m, y_m, psi_rad, v_m_s, targets: Sequence[TargetMoti
     ctx = Context(t_s=t, psi_rad=psi, manoeuvres=detect_manoeuvres(t, psi, v, params, reference), visibility=visibility,
                   ds_m=ds, params=params)
     geoms, starts, changes, no_action = [], [], [], []
-    for tg in targets:
-        codes = classify(x, y, ovx, ovy, tg.x_m, tg.y_m, tg.vx_ms, tg.vy_ms, ds_m=ds, visibility=visibility,
-                         params=params, own_heading_rad=psi, stationary=tg.stationary)
-        at_risk = np.isin(codes, [e.code for e in ENCOUNTERS if e.at_risk])
+    # every target at once: (J, N) arrays, a target's row contiguous (elementwise the arithmetic of one at a time)
+    rows = {name: np.stack([getattr(tg, name) for tg in targets]) if targets else np.zeros((0, t.size))
+            for name in ("x_m", "y_m", "vx_ms", "vy_ms")}
+    all_codes = classify(x, y, ovx, ovy, rows["x_m"], rows["y_m"], rows["vx_ms"], rows["vy_ms"], ds_m=ds,
+                         visibility=visibility, params=params, own_heading_rad=psi,
+                         stationary=np.array([tg.stationary for tg in targets], dtype=bool)[:, None])
+    all_dx, all_dy = rows["x_m"] - x, rows["y_m"] - y
+    _, all_tcpa = cpa_tcpa(all_dx, all_dy, rows["vx_ms"] - ovx, rows["vy_ms"] - ovy)
+    for j, tg in enumerate(targets):
+        codes = all_codes[j]
+        at_risk = _AT_RISK[codes]
         first = int(np.flatnonzero(at_risk)[0]) if at_risk.any() else None
         judged = ENCOUNTERS[int(codes[first if first is not None else 0])]
-        dx, dy = tg.x_m - x, tg.y_m - y
-        dvx, dvy = tg.vx_ms - ovx, tg.vy_ms - ovy
-        _, tcpa = cpa_tcpa(dx, dy, dvx, dvy)
+        dx, dy, tcpa = all_dx[j], all_dy[j], all_tcpa[j]
         ca = closest_approach(t, dx, dy)
         k = min(ca.index + 1, t.size - 1)
         psi_ca = float(psi[ca.index] + ca.fraction * (psi[k] - psi[ca.index]))
-        crossing = None if tg.stationary else first_bow_crossing(t, x, y, tg.x_m, tg.y_m, tg.course_rad)
+        course = tg.course_rad
+        crossing = None if tg.stationary else first_bow_crossing(t, x, y, tg.x_m, tg.y_m, course)
         collision_m = params.collision_factor * 0.5 * (own_length + tg.length_m)
         geoms.append(EncounterGeometry(
             target_id=tg.id, judged_as=judged, role=role_of(judged, visibility),
             t_risk_s=float(t[first]) if first is not None else math.nan, closest=ca,
             pass_side=pass_side(ca.dx_m, ca.dy_m, psi_ca, ca.distance_m), bow_crossing=crossing,
-            range_m=np.hypot(dx, dy), tcpa_s=tcpa, dx_m=dx, dy_m=dy, target_course_rad=tg.course_rad,
+            range_m=np.hypot(dx, dy), tcpa_s=tcpa, dx_m=dx, dy_m=dy, target_course_rad=course,
             collision_m=collision_m, near_miss_m=params.near_miss_factor * collision_m))
         starts.append(ENCOUNTERS[int(codes[0])])
         flips = np.flatnonzero(np.diff(codes) != 0) + 1

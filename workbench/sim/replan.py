@@ -11,8 +11,10 @@ its initial state becomes the own ship's true state (position, heading, yaw rate
 target track and the stage line are shifted by her position. Nothing of the scenario's true targets enters.
 
 **The call** (``Replanner``). A registered planner is called through its ordinary ``solve(problem)``; a
-planner whose ``solve_with_details`` takes a ``warm`` start (collocation, shooting: ``methods/ocp/warm.py``) is
-started from its previous solution shifted to now, on the solver it built (the transcription cache); a
+planner whose ``solve_with_details`` takes a ``warm`` start is given the one ``warm_start(details, dt)`` makes of its
+previous solve: collocation and shooting (``methods/ocp/warm.py``) start from their previous solution shifted to
+now, on the solver they built (the transcription cache), the DP from a bound on J (``methods/dp/planner.BoundHint``:
+the same plan, sooner); a
 lattice planner whose plans list their lattice states (``stats["node_t_s"]``: the DP) takes over, on a
 periodic re-plan, at the current plan's next lattice state, so that the re-plan lies on the same lattice,
 reuses the cached move tables and, with unchanged tracks, reproduces the current plan's tail exactly
@@ -391,7 +393,9 @@ class Replanner:
         if self.record is not None:
             self.record.append((pb, start))
         plan, details = self.method.solve_with_details(pb, warm=start)
-        if start is not None and plan.status not in OK:  # the warm start did not converge: the method's own start
+        if start is not None and plan.status not in OK and not getattr(self.method, "warm_exact", False):
+            # the warm start did not converge: the method's own start (not for a method whose warm start cannot
+            # change the plan, the DP's bound)
             plan, details = self.method.solve_with_details(pb)
             plan = dataclasses.replace(plan, message=f"warm start failed, solved from the method's own guess; "
                                                      f"{plan.message}")
