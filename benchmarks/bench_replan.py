@@ -10,7 +10,8 @@ every re-plan after the first plan and the warm start the loop gave it. Then, fo
 re-plans (evenly spread over the run), in this process and alternating:
 
 - **warm**: the solve as the loop makes it: the DP with its move tables and layout cached (the loop never
-  rebuilds them: the re-plan keeps the route's lattice spacing), the CasADi methods on their built solver
+  rebuilds them: the re-plan keeps the route's lattice spacing) and the loop's bound from its previous plan
+  (``methods/dp/planner.BoundHint``, decision 52), the CasADi methods on their built solver
   (``transcription.cached``) from the shifted previous primal-dual solution (``methods/ocp/warm.py``). The cold
   solves of the state before cleared those caches, so the state is solved once, untimed, before it is timed: the
   loop had the tables of every lattice its DP searched (the wide one of ``Lattice.for_duties`` from its first
