@@ -80,3 +80,34 @@ def test_the_loops_warm_dp_replans_are_its_cold_ones():
         _same(warm, cold)
         fewer += warm.stats["rule_evaluations"] < cold.stats["rule_evaluations"]
     assert fewer >= 2  # the hints pruned some re-plans (on this run: the ones after the first)
+
+
+@pytest.mark.parametrize("exact", [True, False])
+def test_a_failed_warm_dp_replan_is_not_solved_again(exact, monkeypatch):
+    """The loop solves a re-plan whose warm start did not give an optimal or feasible plan again from the method's
+    own start (decision 45's retry, for the CasADi methods), except for a method whose warm start cannot change the
+    plan (``warm_exact``, the DP): here every hinted DP plan is made INFEASIBLE, and the loop's solve calls are
+    counted with the flag as it is and turned off."""
+    import dataclasses
+
+    from workbench.plan import PlanStatus
+
+    dp = DynamicProgramming()
+    calls = {"hinted": 0, "plain": 0}
+    solve = DynamicProgramming.solve_with_details
+
+    def failing(self, problem, warm=None):
+        plan, details = solve(self, problem, warm)
+        calls["hinted" if warm is not None else "plain"] += 1
+        return (dataclasses.replace(plan, status=PlanStatus.INFEASIBLE) if warm is not None else plan), details
+
+    monkeypatch.setattr(DynamicProgramming, "solve_with_details", failing)
+    monkeypatch.setattr(DynamicProgramming, "warm_exact", exact)
+    run = simulate_encounter(load_scenario(ROOT / "scenarios" / "table1.toml"), "dp", behaviour="cv", seed=1,
+                             method_object=dp, policy="colreg")
+    retried = sum("warm start failed" in r.message for r in run.replans)
+    assert calls["hinted"] >= 1
+    if exact:
+        assert retried == 0 and calls["plain"] == sum(not r.warm for r in run.replans if r.status != "past the line")
+    else:
+        assert retried == calls["hinted"] >= 1
