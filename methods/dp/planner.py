@@ -265,9 +265,10 @@ class DynamicProgramming:
                 bounds.insert(0, start)
             elif hint_s > bounds[0]:  # not within the first slack's bound: the bounds below it would fail
                 bounds = [start] + [b for b in bounds if b > start]
-        if mask is not None and not report_failure:
+        early_level = mask is not None and not report_failure  # a restriction level before the last
+        if early_level:
             bounds = bounds[:1]  # then straight to the unbounded pass, forbidding: the same optimum (decision 52)
-        last = math.inf if mask is not None and not report_failure else penalty
+        last = math.inf if early_level else penalty
         for bound in (*bounds, math.inf):
             fw = self.forward_pass(grid, table, lay, checker, math.inf if math.isfinite(bound) else last, forbidden,
                                    bound=bound, speed0_ms=problem.speed0_ms, cache=cache, mask=mask)

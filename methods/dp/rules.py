@@ -96,6 +96,8 @@ class RuleMask:
         """(G, 1) speed (m/s) of each group."""
         self.cross = grid.cross_m(np.arange(grid.n_lateral))[None, :]
         """(1, I) cross-track position (m) of each node."""
+        self.along = grid.along_m(np.arange(grid.n_stages + 1))
+        """(stages,) along-track position (m) of each stage."""
         self.sin0, self.cos0 = math.sin(grid.course0_rad), math.cos(grid.course0_rad)
         """sin and cos of the initial course (``Grid.to_world``'s)."""
         self.groups = self.src_group = None
@@ -156,8 +158,7 @@ class RuleMask:
         bits = np.zeros(0, dtype=np.int8)
         if pos.size:  # the states and their onsets in one compiled call, then the rules (``_evaluate``'s)
             states = lattice_states(n, flat, pos, src_stage, src_i, src_g, t_src, times.reshape(-1), grid.n_lateral,
-                                    grid.centre, grid.along0_m, grid.dx_m, grid.cross0_m, grid.dy_m, self.sin0,
-                                    self.cos0, *self.groups)
+                                    self.along, self.cross[0], self.sin0, self.cos0, *self.groups)
             bits = self.compiled.judge(*states, self.bits)
             self.memo.evaluated += pos.size
         stage_verdicts(flat, pos, slots, t_src, bits, times.reshape(-1), k_t, k_slot, k_src, k_bits, k_known,

@@ -143,25 +143,22 @@ def _candidates(t, x, y, psi, v, vx, vy, o_t, o_x, o_y, o_psi, o_v, o_vx, o_vy, 
 
 
 @njit
-def lattice_states(n, flat, pos, src_stage, src_i, src_g, t_src, times_flat, n_lat, centre, along0, dx, cross0, dy,
-                   sin0, cos0, g_psi, g_v, g_vx, g_vy):
+def lattice_states(n, flat, pos, src_stage, src_i, src_g, t_src, times_flat, n_lat, along, cross, sin0, cos0, g_psi,
+                   g_v, g_vx, g_vy):
     """The states ``flat[pos]`` of stage n (flat (G I) indices) and the starts of the moves that reach them
-    (stage, node, group, time (K,)): (t, x, y, psi, v, vx, vy) of each and of its start (K,) arrays (s, m, rad,
-    m/s), with ``grid.Grid``'s arithmetic (``along_m``, ``cross_m``, ``to_world``; ``sin0``, ``cos0`` of the
-    initial course) and the (speed, heading) groups' courses, speeds and velocities ``g_*`` (G,)."""
+    (stage, node, group, time (K,)): (t, x, y, psi, v, vx, vy) of each and of its start, rows of a (14, K) array
+    (s, m, rad, m/s). ``along`` (stages,) and ``cross`` (I,): ``Grid.along_m`` of every stage and ``Grid.cross_m`` of
+    every node; positions by ``Grid.to_world``'s arithmetic (``sin0``, ``cos0`` of the initial course); courses,
+    speeds and velocities from the (speed, heading) groups' ``g_*`` (G,)."""
     m = pos.shape[0]
     out = np.empty((14, m))
-    along = along0 + n * dx
     for k in range(m):
         f = flat[pos[k]]
         g, i = f // n_lat, f % n_lat
-        cross = cross0 + (i - centre) * dy
-        s_along = along0 + src_stage[k] * dx
-        s_cross = cross0 + (src_i[k] - centre) * dy
-        sg = src_g[k]
+        sg, s_along, s_cross = src_g[k], along[src_stage[k]], cross[src_i[k]]
         out[0, k] = times_flat[f]
-        out[1, k] = along * sin0 + cross * cos0
-        out[2, k] = along * cos0 - cross * sin0
+        out[1, k] = along[n] * sin0 + cross[i] * cos0
+        out[2, k] = along[n] * cos0 - cross[i] * sin0
         out[3, k], out[4, k], out[5, k], out[6, k] = g_psi[g], g_v[g], g_vx[g], g_vy[g]
         out[7, k] = t_src[k]
         out[8, k] = s_along * sin0 + s_cross * cos0
@@ -372,8 +369,6 @@ class CompiledRules:
         t, x, y, psi, v = (np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (t, x, y, psi, v))
         o_t, o_x, o_y, o_psi, o_v = (np.ascontiguousarray(np.broadcast_to(np.asarray(a, float).reshape(-1),
                                                                           t.shape)) for a in onset)
-        if self.all_stationary or t.size == 0:
-            return np.zeros(t.shape, dtype=np.int8)
         vx, vy, o_vx, o_vy = vel if vel is not None else (*velocities(v, psi), *velocities(o_v, o_psi))
         return self.judge(t, x, y, psi, v, vx, vy, o_t, o_x, o_y, o_psi, o_v, o_vx, o_vy, keep_bits)
 
