@@ -121,9 +121,9 @@ def test_a_target_turning_towards_the_own_ship_triggers_a_replan_that_keeps_ds(m
     m = encounter_metrics(r)
     assert r.modes[0][-1][1] == "turned"
     assert m["targets"][0]["min_distance_nm"] > 0.5 and m["summary"]["ds_entries"] == 0
-    # without the re-plans (a plan made once and kept) she would have come closer than Ds
+    # without the re-plans (a plan made once and kept, no close-quarters decisions) she would have come closer than Ds
     frozen = SimSettings(replan=dataclasses.replace(SimSettings().replan, replan_every_s=1e5, course_change_deg=1e3,
-                                                    speed_change_kn=1e3, lookahead_s=1e-3))
+                                                    speed_change_kn=1e3, lookahead_s=1e-3, close_quarters="refuse"))
     r0 = simulate_encounter(sc, "dp", behaviour="cv", seed=2, settings=frozen)
     assert encounter_metrics(r0)["targets"][0]["min_distance_nm"] < 0.5
 
@@ -231,10 +231,11 @@ def test_a_reactive_method_decides_again_at_risk_or_not_and_a_planner_only_at_ri
     from workbench.sim.run import REACTIVE_EVERY_S, _Events
 
     settings = ReplanSettings(replan_every_s=120.0)
+    # (``deciding``: a reactive method's, or a close-quarters decision, workbench.sim.close_quarters)
     for reactive, t_s, expected in ((True, REACTIVE_EVERY_S, ["periodic"]), (True, REACTIVE_EVERY_S - 1.0, []),
                                     (False, 500.0, [])):  # a planner with no target at risk: no periodic re-plan
         ev = _Events(settings, 926.0)
-        assert ev.reasons(t_s, None, [], SimpleNamespace(reactive=reactive, current=None)) == expected
+        assert ev.reasons(t_s, None, [], SimpleNamespace(deciding=reactive, current=None)) == expected
 
 
 def test_a_replan_that_breaks_rules_is_taken_only_when_the_current_plan_meets_a_predicted_zone():

@@ -389,6 +389,7 @@ def compile_problem(
     policy: Policy | str | None = None,
     robust: Robust | str | None = None,
     errors=None,
+    check_start: bool = True,
 ) -> Problem:
     """Compile a Scenario into a Problem for the chosen ship shape.
 
@@ -399,7 +400,8 @@ def compile_problem(
     ``DEFAULT_POLICY``) is how the Collision Regulations enter (``Policy``; a label "colreg+a823" gives the robust
     model too, ``split_variant``); ``robust`` ("none" or "a823")
     grows every zone by her target's position uncertainty (``workbench.robust``; ``errors`` an
-    ``ArpaErrorModel``, default A.823's bounds).
+    ``ArpaErrorModel``, default A.823's bounds). ``check_start`` False leaves out the start check (the closed loop
+    checks its re-plans' problems from the own ship's true state, ``workbench.sim.close_quarters``).
     """
     try:
         shape = Shape(shape)
@@ -487,8 +489,8 @@ def compile_problem(
         from .colreg.planning import duties
 
         problem = dataclasses.replace(problem, duties=duties(problem))
-    if tracks:
-        g0 = problem.margins(0.0, 0.0, 0.0, course0, v0)
+    if tracks and check_start:
+        g0 = start_margins(problem)
         for j in np.flatnonzero(g0 < 0.0):
             track = tracks[j]
             grown = "" if problem.growth is None else f", grown for ARPA errors (robust {robust.value})"
@@ -497,3 +499,10 @@ def compile_problem(
                 f"{grown} (range {scenario.targets[j].distance_nm} nm); no safe plan can start there"
             )
     return problem
+
+
+def start_margins(problem: Problem) -> np.ndarray:
+    """Margins (J,) of the own ship's initial state ``x0`` (at time 0) against every target's zone (< 0: she starts
+    inside it)."""
+    x = problem.x0
+    return np.asarray(problem.margins(0.0, x[0], x[1], x[2], x[4]), float).reshape(-1)

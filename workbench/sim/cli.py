@@ -3,7 +3,8 @@
     workbench simulate SCENARIO... --method dp[,collocation] --policy colreg --behaviour colreg[,cv,random|file]
                        --seed 1[-5|,7] --out DIR [--force|--resume] [--jobs N] [--scheduler ADDRESS|local]
                        [--set [METHOD.]KEY=VALUE] [--replan-every S] [--scan-s S] [--acquisition-s S] [--budget-s S]
-                       [--ample-margin-s S] [--shape SHAPE] [--maneuver M] [--no-animation] [--title T] [--quiet]
+                       [--ample-margin-s S] [--close-quarters vo|refuse] [--shape SHAPE] [--maneuver M]
+                       [--no-animation] [--title T] [--quiet]
 
 One scenario, method, behaviour and seed: the run's files (``workbench.sim.outputs``). More than one: a suite on
 the studies' executor with its summary report (``workbench.sim.suite``). Every number's range is checked by the
@@ -103,7 +104,7 @@ def _has_ipopt(method: str) -> bool:
 def settings_overrides(args) -> dict:
     """The ``SimSettings`` overrides of the command line (a JSON-safe nested dict, ``suite.settings_from_dict``)."""
     out: dict = {"replan": {"replan_every_s": args.replan_every, "budget_s": args.budget_s,
-                            "ample_margin_s": args.ample_margin_s},
+                            "ample_margin_s": args.ample_margin_s, "close_quarters": args.close_quarters},
                  "radar": {"scan_period_s": args.scan_s}, "tracker": {"acquisition_s": args.acquisition_s},
                  "shape": args.shape}
     return out
@@ -226,6 +227,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--ample-margin-s", type=number(0, 600, unit="s"), default=60.0, metavar="S",
                    help="colreg policy: the re-plans begin give-way action this long before the audit's stage "
                         "(rules 8(a), 16), in [0, 600] s (default 60; 0: at the audit's stage)")
+    p.add_argument("--close-quarters", choices=("vo", "refuse"), default="vo",
+                   help="a re-plan that starts inside a track's zone: the vo method decides until the own ship is "
+                        "out (default), or the re-plan is refused and the current plan kept (docs/simulation.md)")
     p.add_argument("--no-animation", action="store_true", help="one run: skip the HTML animation and the GIF")
     p.add_argument("--suite", action="store_true", help="write a suite report even for a single run")
     p.add_argument("--jobs", type=jobs_type(), default=None,

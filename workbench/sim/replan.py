@@ -59,6 +59,8 @@ from ..jit_timing import compile_timer
 from ..plan import Plan, PlanStatus, trajectory_plan
 from ..problem import Policy, Problem, compile_problem
 from ..scenario import OwnShip, Planning, Scenario, Target
+from .close_quarters import CLOSE_QUARTERS, reactive_layer, zones_holding_start
+from .close_quarters import note as close_quarters_note
 from .tracker import TrackEstimate
 
 OK = (PlanStatus.OPTIMAL, PlanStatus.FEASIBLE)
@@ -96,7 +98,15 @@ class ReplanSettings:
     plan that turns exactly at the audit's stage is then late by a few seconds about half the time
     (docs/decisions.md item 48). 0: the audit's stage."""
 
+    close_quarters: str = "vo"
+    """A re-plan whose own ship is inside a track's zone: "vo" (the velocity-obstacle method decides until she is
+    out, ``close_quarters``; the default) or "refuse" (the current plan is kept until she is out, as before
+    docs/decisions.md item 53)."""
+
     def __post_init__(self) -> None:
+        if self.close_quarters not in CLOSE_QUARTERS:
+            raise ValueError(f"ReplanSettings.close_quarters: must be one of {', '.join(CLOSE_QUARTERS)}, not "
+                             f"{self.close_quarters!r}")
         if not (math.isfinite(self.ample_margin_s) and self.ample_margin_s >= 0):
             raise ValueError("ReplanSettings.ample_margin_s: must be a finite number >= 0, not "
                              f"{self.ample_margin_s!r}")
@@ -123,10 +133,12 @@ def _targets(scenario: Scenario, own_x: float, own_y: float, tracks: list[TrackE
 
 
 def problem_from_tracks(scenario: Scenario, own_state, tracks: list[TrackEstimate], shape: str, policy: str,
-                        maneuver: str | None = None, scale=None) -> Problem | None:
+                        maneuver: str | None = None, scale=None, check_start: bool = True) -> Problem | None:
     """The Problem of a re-plan (module docstring): own_state (6,) the own ship's state (route frame; its time is
     the tracks' time and becomes the problem's time 0), tracks the acquired tracks at that time. None when the own
-    ship is on or past the stage line. ScenarioError when she is inside a track's zone (no plan can start there)."""
+    ship is on or past the stage line. ScenarioError when she is inside a track's zone (no plan can start there;
+    ``compile_problem``'s check, at the scenario's initial course and speed), unless ``check_start`` is False
+    (``close_quarters.zones_holding_start`` then judges her start at her true heading and speed)."""
     x = np.asarray(own_state, dtype=float)
     course0 = units.deg_to_rad(scenario.own_ship.course_deg)
     along = x[0] * math.sin(course0) + x[1] * math.cos(course0)
@@ -142,7 +154,7 @@ def problem_from_tracks(scenario: Scenario, own_state, tracks: list[TrackEstimat
                                        maneuver=scenario.planning.maneuver,
                                        min_speed_kn=scenario.planning.min_speed_kn),
                      targets=_targets(scenario, x[0], x[1], tracks))
-    pb = compile_problem(local, shape, scale=scale, maneuver=maneuver, policy=policy)
+    pb = compile_problem(local, shape, scale=scale, maneuver=maneuver, policy=policy, check_start=check_start)
     return to_route_frame(pb, x, horizon_m)
 
 
@@ -303,6 +315,10 @@ class Replanner:
     record: list | None = None
     """If a list: each solve's (problem, warm start or None) is appended (benchmarks/bench_replan.py re-solves them
     cold)."""
+    in_close_quarters: bool = False
+    """Whether the last re-plan was a close-quarters decision (``close_quarters``)."""
+    _cq_method: Any = None
+    _cq_memory: Any = None
     duties: dict = field(default_factory=dict)
     """Under the colreg policy: the own ship's duty to each target (by id), latched at the first re-plan that gave
     her one (``latch_duties``)."""
@@ -316,6 +332,12 @@ class Replanner:
         return callable(getattr(self.method, "decide", None))
 
     @property
+    def deciding(self) -> bool:
+        """Whether the plan followed is a held decision (a reactive method's, or a close-quarters decision): the
+        loop decides again at least every ``run.REACTIVE_EVERY_S``."""
+        return self.reactive or self.in_close_quarters
+
+    @property
     def warm_capable(self) -> bool:
         """Whether the method takes a warm start: ``solve_with_details(problem, warm=...)`` and ``warm_start(details,
         dt_s)`` (the CasADi methods, ``methods/ocp/warm.py``)."""
@@ -326,7 +348,8 @@ class Replanner:
     def problem(self, own_state, tracks) -> Problem | None:
         """``problem_from_tracks`` with this re-planner's scenario, shape, policy, manoeuvre and scale, and the
         latched duties (``latch_duties``)."""
-        pb = problem_from_tracks(self.scenario, own_state, tracks, self.shape, self.policy, self.maneuver, self.scale)
+        pb = problem_from_tracks(self.scenario, own_state, tracks, self.shape, self.policy, self.maneuver, self.scale,
+                                 check_start=self.settings.close_quarters == "refuse")
         if pb is None:
             return None
         pb = latch_duties(pb, self.duties)
@@ -348,12 +371,19 @@ class Replanner:
                                f"{type(exc).__name__}: {exc}")
         if out.accepted and out.plan is not None:
             self.current = out.plan
+            if out.start != "decision":  # the planner's plan again: the close-quarters episode is over
+                self.in_close_quarters, self._cq_memory = False, None
         return out
 
     # -------------------------------------------------------------------------------------------- internals
     def _replan(self, t_s, x, tracks, reason, clock) -> ReplanResult:
         if self.reactive:
             return self._decide(t_s, x, tracks, reason, clock)
+        if self.settings.close_quarters != "refuse" and tracks:
+            now = self.problem(x, tracks)
+            inside = zones_holding_start(now) if now is not None else []
+            if now is not None and inside:
+                return self._close_quarters(t_s, x, now, inside, reason, clock)
         start, t0, x_start, tr_start = "now", t_s, x, tracks
         anchor = self._anchor(t_s, x, tracks) if reason == "periodic" else None
         if anchor is not None:
@@ -429,6 +459,9 @@ class Replanner:
             return True, ""
         if self.current is None:
             return True, "accepted although not optimal: there is no other plan"
+        if self.in_close_quarters and min_margin(pb, plan_rel, 0.0, self.settings.lookahead_s) >= 0.0:
+            return True, ("accepted although not optimal: it is clear of the predicted zones and replaces a "
+                          "close-quarters decision")
         now = self.problem(x, tracks)
         if now is None:
             return False, "the current plan is kept"
@@ -438,6 +471,21 @@ class Replanner:
             return True, ("accepted although not optimal: the current plan meets a predicted zone and this one is "
                           "clearer")
         return False, "not optimal: the current plan is kept"
+
+    def _close_quarters(self, t_s, x, pb: Problem, inside: list[int], reason, clock) -> ReplanResult:
+        """A decision of the reactive layer (``close_quarters``) from the own ship's state, held as a straight plan."""
+        if self._cq_method is None:
+            self._cq_method = reactive_layer(self.settings.close_quarters)
+        self.last_problem = pb
+        solve_clock = time.perf_counter()
+        d = self._cq_method.decide(absolute_time(pb, t_s), x, t_s, self._cq_memory)
+        solve_s = time.perf_counter() - solve_clock
+        self._cq_memory, self.in_close_quarters = d.memory, True
+        msg = close_quarters_note(inside, d.behaviour) + (f" ({d.note})" if d.note else "")
+        plan = straight_plan(self.route, self.name, x, d.course_rad, d.speed_ms, d.rpm, msg,
+                             {"decision": d.behaviour, "close_quarters": inside})
+        return ReplanResult(t_s, reason, plan, "decided", True, time.perf_counter() - clock, solve_s, "decision",
+                            pb.n_targets, msg)
 
     def _decide(self, t_s, x, tracks, reason, clock) -> ReplanResult:
         pb = self.last_problem = self.problem(x, tracks)

@@ -171,7 +171,7 @@ class _Events:
             hit = self._zone_entry(t_s, x, est, replanner)
             if hit:
                 out.append(hit)
-        if replanner.reactive:  # a held decision is a fixed course: decide again, at risk or not
+        if replanner.deciding:  # a held decision is a fixed course: decide again, at risk or not
             if not out and t_s - self.last_replan_s >= min(s.replan_every_s, REACTIVE_EVERY_S) - 1e-9:
                 out.append("periodic")
         elif not out and t_s - self.last_replan_s >= s.replan_every_s - 1e-9 and self._at_risk(t_s, est, replanner):

@@ -1,0 +1,54 @@
+"""Close quarters: the own ship inside a track's zone at a re-plan, and what the loop does then.
+
+A zone is the region the plans keep out of (the risk-scaled ship shape and, under ``colreg``, the Ds circle).
+The tracks lag a target that acts (a turn shows in the track a minute or more after it began), so a target that
+gives way, or turns at random, can bring the own ship inside her zone. No plan can then start clear of it: the
+lattice and the NLP both need a start outside every zone. The loop used to refuse such a re-plan, and the own
+ship held the plan that had led her in until she was out again (``ReplanSettings.close_quarters`` = "refuse",
+kept as an option).
+
+A mate at close quarters does not hold on: she takes the action that best avoids collision (rules 2(b), 8(e),
+17(b)), then returns to her passage plan. With ``close_quarters`` = "vo" (the default) the loop does the same in
+two layers, as hybrid collision-avoidance systems do (a passage planner above, a reactive layer below). While the
+own ship is inside some track's zone, every re-plan is a decision of the ``vo`` method (issue 18's
+velocity-obstacle baseline, called through its ordinary ``decide``: no second planner is written for it). The
+autopilot follows its course and speed until the next decision, at least every ``run.REACTIVE_EVERY_S``. The
+velocity obstacle keeps the rules where it can and otherwise takes the velocity of largest clearance. The first
+re-plan that starts outside every zone is the planner's again, and its plan is taken if it is clear of the
+predicted zones, even when its own audit finds a rule broken (``Replanner._accept``): the decision it replaces is
+no passage plan. docs/decisions.md item 53 has the measurements.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..problem import Problem, start_margins
+
+CLOSE_QUARTERS = ("refuse", "vo")
+"""``ReplanSettings.close_quarters``: refuse the re-plan (the current plan is kept), or decide with ``vo``."""
+
+
+def zones_holding_start(problem: Problem) -> list[int]:
+    """Ids of the targets whose zone holds the own ship's initial state (judged at her true heading and speed)."""
+    if not problem.n_targets:
+        return []
+    return [int(problem.targets[j].id) for j in np.flatnonzero(start_margins(problem) < 0.0)]
+
+
+def reactive_layer(name: str) -> Any:
+    """The method that decides at close quarters (a registered method with ``decide``), with its defaults."""
+    from ..registry import get_method
+
+    method = get_method(name)
+    if not callable(getattr(method, "decide", None)):
+        raise ValueError(f"close quarters: method {name!r} has no decide(); it cannot be the reactive layer")
+    return method
+
+
+def note(ids: list[int], decision: str) -> str:
+    """The event log's words for a close-quarters decision."""
+    which = ", ".join(str(i) for i in ids)
+    return f"close quarters (inside the zone of target {which}): vo decided {decision}"
