@@ -48,7 +48,7 @@ def reactive_layer(name: str) -> Any:
     return method
 
 
-def note(ids: list[int], decision: str) -> str:
-    """The event log's words for a close-quarters decision."""
+def note(ids: list[int], method: str, decision: str) -> str:
+    """The event log's words for a close-quarters decision of ``method``."""
     which = ", ".join(str(i) for i in ids)
-    return f"close quarters (inside the zone of target {which}): vo decided {decision}"
+    return f"close quarters (inside the zone of target {which}): {method} decided {decision}"

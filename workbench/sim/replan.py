@@ -38,6 +38,11 @@ finds a rule broken) is taken only when there is no other plan, or when the curr
 and the new one is clearer (its smallest margin larger): otherwise the ship holds the manoeuvre she is on
 (docs/decisions.md item 45; before, such a plan was taken whenever it was clear of every predicted zone, and
 collocation's re-plans took real port turns that way).
+
+**Close quarters** (``close_quarters``, ``ReplanSettings.close_quarters``). A re-plan whose own ship is inside some
+track's zone cannot be planned; by default it is a decision of the ``vo`` method instead, followed as a straight
+plan, until a re-plan from outside every zone is the planner's again (its plan taken if it is clear of the
+predicted zones, whatever its own audit says); with "refuse" it keeps the current plan, as before decision 53.
 """
 
 from __future__ import annotations
@@ -481,7 +486,8 @@ class Replanner:
         d = self._cq_method.decide(absolute_time(pb, t_s), x, t_s, self._cq_memory)
         solve_s = time.perf_counter() - solve_clock
         self._cq_memory, self.in_close_quarters = d.memory, True
-        msg = close_quarters_note(inside, d.behaviour) + (f" ({d.note})" if d.note else "")
+        msg = close_quarters_note(inside, self.settings.close_quarters, d.behaviour)
+        msg += f" ({d.note})" if d.note else ""
         plan = straight_plan(self.route, self.name, x, d.course_rad, d.speed_ms, d.rpm, msg,
                              {"decision": d.behaviour, "close_quarters": inside})
         return ReplanResult(t_s, reason, plan, "decided", True, time.perf_counter() - clock, solve_s, "decision",
