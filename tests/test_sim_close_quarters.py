@@ -12,15 +12,13 @@ import math
 
 import numpy as np
 import pytest
-from test_sim_loop import crossing, true_tracks
+from test_sim_loop import crossing, every_target_behaves, one_target, true_tracks
 
 from workbench.colreg.geometry import cpa_tcpa
 from workbench.plan import PlanStatus
 from workbench.problem import compile_problem
 from workbench.registry import get_method
-from workbench.scenario import parse_scenario
 from workbench.sim import SimSettings, simulate_encounter
-from workbench.sim import world as world_module
 from workbench.sim.behaviours import Behaviour
 from workbench.sim.close_quarters import zones_holding_start
 from workbench.sim.metrics import encounter_metrics
@@ -117,16 +115,9 @@ def test_a_late_turn_at_close_quarters_is_answered_by_the_reactive_layer(monkeyp
     is out; with "vo" the loop decides with vo while inside (no re-plan refused), hands back to the planner sooner
     (its first plan after the close quarters began is taken earlier) and passes her no closer than the refusing
     loop (0.552 against 0.550 nm when written: this encounter leaves little to gain, the test guards the hand-over)."""
-    sc = parse_scenario({"name": "sim_late", "own_ship": {"preset": "container", "course_deg": 0.0, "speed_kn": 20.0},
-                         "conditions": {"visibility": "good", "safe_distance_nm": 0.5},
-                         "planning": {"horizon_nm": 6.0},
-                         "targets": [{"id": 3, "bearing_deg": 30.0, "distance_nm": 3.0, "course_deg": 300.0,
-                                      "speed_kn": 12.0}]})
-
-    def factory(name, course, speed, params, rng, duration):
-        return TurnAtClose(course, speed, params, rng)
-
-    monkeypatch.setattr(world_module, "make_behaviour", factory)
+    sc = one_target("sim_late", {"id": 3, "bearing_deg": 30.0, "distance_nm": 3.0, "course_deg": 300.0,
+                                 "speed_kn": 12.0})
+    every_target_behaves(monkeypatch, TurnAtClose)
     runs = {}
     for mode in ("refuse", "vo"):
         settings = SimSettings(replan=dataclasses.replace(SimSettings().replan, close_quarters=mode))

@@ -83,6 +83,23 @@ def test_cv_run_reproduces_the_open_loop_plan():
     assert m["ds_entries"] == 0 and m["collisions"] == 0
 
 
+def one_target(name: str, target: dict):
+    """Own ship (container, 20 kn, north), one target (a scenario file's [[targets]] table), good visibility, Ds 0.5
+    nm, stage line at 6 nm."""
+    return parse_scenario({"name": name, "own_ship": {"preset": "container", "course_deg": 0.0, "speed_kn": 20.0},
+                           "conditions": {"visibility": "good", "safe_distance_nm": 0.5},
+                           "planning": {"horizon_nm": 6.0}, "targets": [target]})
+
+
+def every_target_behaves(monkeypatch, cls) -> None:
+    """Every target of the next runs gets the behaviour class ``cls`` (whatever her behaviour's name)."""
+
+    def factory(name, course, speed, params, rng, duration):
+        return cls(course, speed, params, rng)
+
+    monkeypatch.setattr(world_module, "make_behaviour", factory)
+
+
 class TurnTowards(Behaviour):
     """A target that holds on, then at ``t_turn`` turns onto a collision course with the own ship as she then moves."""
 
@@ -103,16 +120,9 @@ def test_a_target_turning_towards_the_own_ship_triggers_a_replan_that_keeps_ds(m
     """A target on the starboard bow moving away turns at 2 min onto a collision course (meeting in 10 min): the
     tracker sees the change, the loop re-plans, and the own ship passes her farther than Ds (the true distance);
     with the plan made before the turn kept, they would have met."""
-    sc = parse_scenario({"name": "sim_turn", "own_ship": {"preset": "container", "course_deg": 0.0, "speed_kn": 20.0},
-                         "conditions": {"visibility": "good", "safe_distance_nm": 0.5},
-                         "planning": {"horizon_nm": 6.0},
-                         "targets": [{"id": 7, "bearing_deg": 40.0, "distance_nm": 3.0, "course_deg": 60.0,
-                                      "speed_kn": 12.0}]})
-
-    def factory(name, course, speed, params, rng, duration):
-        return TurnTowards(course, speed, params, rng)
-
-    monkeypatch.setattr(world_module, "make_behaviour", factory)
+    sc = one_target("sim_turn", {"id": 7, "bearing_deg": 40.0, "distance_nm": 3.0, "course_deg": 60.0,
+                                 "speed_kn": 12.0})
+    every_target_behaves(monkeypatch, TurnTowards)
     r = simulate_encounter(sc, "dp", behaviour="cv", seed=2)
     reasons = [x.reason for x in r.replans if x.t_s > TurnTowards.t_turn]
     assert any("changed course" in x or x.startswith("zone") for x in reasons), reasons
