@@ -321,7 +321,8 @@ class Replanner:
     """If a list: each solve's (problem, warm start or None) is appended (benchmarks/bench_replan.py re-solves them
     cold)."""
     in_close_quarters: bool = False
-    """Whether the last re-plan was a close-quarters decision (``close_quarters``)."""
+    """Whether a close-quarters episode is on (``close_quarters``): from its first decision until a plan of the
+    planner is taken again."""
     _cq_method: Any = None
     _cq_memory: Any = None
     duties: dict = field(default_factory=dict)
