@@ -385,6 +385,7 @@ class Replanner:
     def _replan(self, t_s, x, tracks, reason, clock) -> ReplanResult:
         if self.reactive:
             return self._decide(t_s, x, tracks, reason, clock)
+        now = None  # the problem from the own ship's state, once compiled for the close-quarters check
         if self.settings.close_quarters != "refuse" and tracks:
             now = self.problem(x, tracks)
             inside = zones_holding_start(now) if now is not None else []
@@ -396,7 +397,7 @@ class Replanner:
             t0, x_start = anchor
             tr_start = predicted(tracks, t0)
             start = f"node at {t0:.0f} s"
-        pb = self.last_problem = self.problem(x_start, tr_start)
+        pb = self.last_problem = now if now is not None and anchor is None else self.problem(x_start, tr_start)
         if pb is None:
             return ReplanResult(t_s, reason, None, "past the line", False, time.perf_counter() - clock, 0.0, start,
                                 len(tracks), "the own ship is on the stage line")
