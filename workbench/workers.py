@@ -77,12 +77,17 @@ def terminate_pool(pool: ProcessPoolExecutor) -> None:
         stop()
         return
     procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown() forgets them
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in procs:
         if proc.is_alive():
             proc.terminate()
     for proc in procs:
         proc.join(timeout=10)
+    # Python 3.11's exit hook wakes every pool's manager thread without its lock; if that thread is still
+    # closing its wakeup pipe, the hook writes to a closed pipe and prints a traceback. Wait for it here.
+    if manager is not None:
+        manager.join(timeout=10)
 
 
 @contextmanager
