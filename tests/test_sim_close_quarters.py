@@ -15,14 +15,14 @@ import pytest
 from test_sim_loop import crossing, every_target_behaves, one_target, true_tracks
 
 from workbench.colreg.geometry import cpa_tcpa
-from workbench.plan import PlanStatus
+from workbench.plan import Plan, PlanStatus
 from workbench.problem import compile_problem
 from workbench.registry import get_method
 from workbench.sim import SimSettings, simulate_encounter
 from workbench.sim.behaviours import Behaviour
-from workbench.sim.close_quarters import zones_holding_start
+from workbench.sim.close_quarters import zones_entered, zones_holding_start
 from workbench.sim.metrics import encounter_metrics
-from workbench.sim.replan import Replanner, ReplanSettings
+from workbench.sim.replan import Replanner, ReplanSettings, straight_plan
 from workbench.sim.tracker import TrackEstimate
 from workbench.units import KN_MS, NM_M
 
@@ -88,9 +88,48 @@ def test_the_planner_takes_over_again_once_the_own_ship_is_out():
 
 
 def test_close_quarters_setting_is_checked():
-    assert ReplanSettings().close_quarters == "vo"
+    assert ReplanSettings().close_quarters == "vo" and ReplanSettings().imminent_s == 120.0
     with pytest.raises(ValueError, match="close_quarters"):
         ReplanSettings(close_quarters="scale")
+    with pytest.raises(ValueError, match="imminent_s"):
+        ReplanSettings(imminent_s=-1.0)
+
+
+def _held(route, x0) -> Plan:
+    """The own ship holding her course and speed from x0: a plan the planner calls infeasible (no clear plan)."""
+    plan = straight_plan(route, "dp", x0, route.course0_rad, route.speed0_ms, float(route.u0[1]), "", {})
+    return dataclasses.replace(plan, status=PlanStatus.INFEASIBLE)
+
+
+def test_zones_entered_names_the_zone_a_plan_meets_within_the_window():
+    """The head-on target 1.5 nm ahead closes at 34 kn: holding on, the own ship meets her zone (the risk-scaled
+    ellipse, larger than the 0.5 nm Ds ring at this risk) between 60 and 70 s (the plan's 10 s samples; measured when
+    written), so within 120 s and not within 30 s."""
+    _, route, rp = _replanner("vo")
+    pb = rp.problem(route.x0, [_close_track(1.5)])
+    held = _held(route, route.x0)
+    assert zones_holding_start(pb) == []
+    assert zones_entered(pb, held, 120.0) == [1] and zones_entered(pb, held, 30.0) == []
+
+
+def test_no_clear_plan_with_a_zone_ahead_is_a_close_quarters_decision(monkeypatch):
+    """A re-plan whose planner finds no clear plan while the plan to be followed enters a zone within
+    ``imminent_s`` is decided by vo, with the reason in the log; with ``imminent_s`` = 0 the planner's plan is
+    handled as before (taken: there is no other plan), and so is a zone farther ahead than the window."""
+    sc, route, _ = _replanner("vo")
+    tr = _close_track(1.5)
+    for imminent, decided in ((120.0, True), (0.0, False), (30.0, False)):
+        rp = Replanner(get_method("dp"), sc, route, "ellipse", "colreg", None,
+                       ReplanSettings(close_quarters="vo", imminent_s=imminent))
+        monkeypatch.setattr(rp, "_solve", lambda pb, t0: (_held(route, pb.x0), False))
+        res = rp.replan(0.0, route.x0, [tr], "zone")
+        assert res.accepted
+        if decided:
+            assert res.start == "decision" and rp.in_close_quarters
+            assert res.message.startswith("close quarters (no clear plan (infeasible) and the zone of target 1 "
+                                          "within 120 s): vo decided")
+        else:
+            assert res.start == "now" and res.status == "infeasible" and not rp.in_close_quarters
 
 
 class TurnAtClose(Behaviour):
@@ -132,3 +171,5 @@ def test_a_late_turn_at_close_quarters_is_answered_by_the_reactive_layer(monkeyp
     assert last < back["vo"] < back["refuse"], back
     d = {m: encounter_metrics(r)["targets"][0]["min_distance_nm"] for m, r in runs.items()}
     assert d["vo"] >= d["refuse"], d
+    counted = {m: encounter_metrics(r)["summary"]["replans_close_quarters"] for m, r in runs.items()}
+    assert counted == {"refuse": 0, "vo": len(decided)}

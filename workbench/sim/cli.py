@@ -3,7 +3,7 @@
     workbench simulate SCENARIO... --method dp[,collocation] --policy colreg --behaviour colreg[,cv,random|file]
                        --seed 1[-5|,7] --out DIR [--force|--resume] [--jobs N] [--scheduler ADDRESS|local]
                        [--set [METHOD.]KEY=VALUE] [--replan-every S] [--scan-s S] [--acquisition-s S] [--budget-s S]
-                       [--ample-margin-s S] [--close-quarters vo|refuse] [--shape SHAPE] [--maneuver M]
+                       [--ample-margin-s S] [--close-quarters vo|refuse] [--imminent-s S] [--shape SHAPE] [--maneuver M]
                        [--no-animation] [--title T] [--quiet]
 
 One scenario, method, behaviour and seed: the run's files (``workbench.sim.outputs``). More than one: a suite on
@@ -104,7 +104,8 @@ def _has_ipopt(method: str) -> bool:
 def settings_overrides(args) -> dict:
     """The ``SimSettings`` overrides of the command line (a JSON-safe nested dict, ``suite.settings_from_dict``)."""
     out: dict = {"replan": {"replan_every_s": args.replan_every, "budget_s": args.budget_s,
-                            "ample_margin_s": args.ample_margin_s, "close_quarters": args.close_quarters},
+                            "ample_margin_s": args.ample_margin_s, "close_quarters": args.close_quarters,
+                            "imminent_s": args.imminent_s},
                  "radar": {"scan_period_s": args.scan_s}, "tracker": {"acquisition_s": args.acquisition_s},
                  "shape": args.shape}
     return out
@@ -230,6 +231,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--close-quarters", choices=("vo", "refuse"), default="vo",
                    help="a re-plan that starts inside a track's zone: the vo method decides until the own ship is "
                         "out (default), or the re-plan is refused and the current plan kept (docs/simulation.md)")
+    p.add_argument("--imminent-s", type=number(0, 600, unit="s"), default=120.0, metavar="S",
+                   help="with --close-quarters vo: a re-plan that finds no clear plan while the plan followed enters "
+                        "a track's zone within S seconds is a vo decision too, in [0, 600] s (default 120; 0: only "
+                        "inside a zone)")
     p.add_argument("--no-animation", action="store_true", help="one run: skip the HTML animation and the GIF")
     p.add_argument("--suite", action="store_true", help="write a suite report even for a single run")
     p.add_argument("--jobs", type=jobs_type(), default=None,

@@ -48,7 +48,20 @@ def reactive_layer(name: str) -> Any:
     return method
 
 
-def note(ids: list[int], method: str, decision: str) -> str:
-    """The event log's words for a close-quarters decision of ``method``."""
+def zones_entered(problem: Problem, plan_rel, within_s: float) -> list[int]:
+    """Ids of the targets whose zone a plan (``workbench.plan.Plan``, times relative to the problem's 0) enters
+    between 0 and ``within_s`` seconds."""
+    if not problem.n_targets or plan_rel.n_samples == 0:
+        return []
+    sel = (plan_rel.t_s >= -1e-9) & (plan_rel.t_s <= within_s + 1e-9)
+    if not sel.any():
+        return []
+    g = problem.margins(plan_rel.t_s[sel], plan_rel.x_m[sel], plan_rel.y_m[sel], plan_rel.psi_rad[sel],
+                        plan_rel.v_m_s[sel])
+    return [int(problem.targets[j].id) for j in np.flatnonzero(g.min(axis=0) < 0.0)]
+
+
+def note(ids: list[int], method: str, decision: str, why: str = "") -> str:
+    """The event log's words for a close-quarters decision of ``method``: inside the zones of ``ids``, or ``why``."""
     which = ", ".join(str(i) for i in ids)
-    return f"close quarters (inside the zone of target {which}): {method} decided {decision}"
+    return f"close quarters ({why or f'inside the zone of target {which}'}): {method} decided {decision}"

@@ -129,6 +129,8 @@ def encounter_metrics(result: SimResult, reference: SimResult | None = None) -> 
         "replans_failed": sum(r.status in ("failed", "refused") for r in replans),
         "replans_over_budget": sum("budget" in r.message for r in replans),
         "replans_warm": sum(r.warm for r in replans),
+        "replans_close_quarters": sum(r.start == "decision" and r.message.startswith("close quarters")
+                                      for r in replans),
         "replan_reasons": " ".join(f"{k}:{v}" for k, v in sorted(reasons.items())),
         "latency_p50_ms": lat["p50"], "latency_p95_ms": lat["p95"], "latency_max_ms": lat["max"],
         "solve_p50_ms": solve["p50"],

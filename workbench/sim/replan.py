@@ -64,7 +64,7 @@ from ..jit_timing import compile_timer
 from ..plan import Plan, PlanStatus, trajectory_plan
 from ..problem import Policy, Problem, compile_problem
 from ..scenario import OwnShip, Planning, Scenario, Target
-from .close_quarters import CLOSE_QUARTERS, reactive_layer, zones_holding_start
+from .close_quarters import CLOSE_QUARTERS, reactive_layer, zones_entered, zones_holding_start
 from .close_quarters import note as close_quarters_note
 from .tracker import TrackEstimate
 
@@ -108,7 +108,14 @@ class ReplanSettings:
     out, ``close_quarters``; the default) or "refuse" (the current plan is kept until she is out, as before
     docs/decisions.md item 53)."""
 
+    imminent_s: float = 120.0
+    """With ``close_quarters`` = "vo": a re-plan that finds no clear plan (the planner's status not optimal) while
+    the plan to be followed enters some track's zone within this many seconds is a close-quarters decision too
+    (0: only inside a zone)."""
+
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.imminent_s) and self.imminent_s >= 0):
+            raise ValueError(f"ReplanSettings.imminent_s: must be a finite number >= 0, not {self.imminent_s!r}")
         if self.close_quarters not in CLOSE_QUARTERS:
             raise ValueError(f"ReplanSettings.close_quarters: must be one of {', '.join(CLOSE_QUARTERS)}, not "
                              f"{self.close_quarters!r}")
@@ -412,6 +419,13 @@ class Replanner:
         build = float(plan_rel.build_time_s or 0.0) + jit.seconds  # one-off: not the budget's (module doc)
         build = min(build, latency) if math.isfinite(build) and build > 0.0 else 0.0
         accepted, note = self._accept(pb, plan_rel, latency - build, t_s, x, tracks)
+        if now is not None and self.settings.imminent_s > 0 and plan_rel.status not in OK:
+            followed = new if accepted else self.current
+            ahead = zones_entered(now, shifted(followed, -t_s), self.settings.imminent_s) if followed else []
+            if ahead:
+                return self._close_quarters(t_s, x, now, ahead, reason, clock,
+                                            f"no clear plan ({plan_rel.status.value}) and the zone of target "
+                                            f"{', '.join(map(str, ahead))} within {self.settings.imminent_s:g} s")
         if latency > self.settings.budget_s >= latency - build:  # the build made the difference: say so
             note = "; ".join(n for n in (note, f"{latency:.2f} s, {build:.2f} s of it a one-off build, not counted "
                                          f"against the {self.settings.budget_s:g} s budget") if n)
@@ -479,7 +493,7 @@ class Replanner:
                           "clearer")
         return False, "not optimal: the current plan is kept"
 
-    def _close_quarters(self, t_s, x, pb: Problem, inside: list[int], reason, clock) -> ReplanResult:
+    def _close_quarters(self, t_s, x, pb: Problem, inside: list[int], reason, clock, why: str = "") -> ReplanResult:
         """A decision of the reactive layer (``close_quarters``) from the own ship's state, held as a straight plan."""
         if self._cq_method is None:
             self._cq_method = reactive_layer(self.settings.close_quarters)
@@ -488,7 +502,7 @@ class Replanner:
         d = self._cq_method.decide(absolute_time(pb, t_s), x, t_s, self._cq_memory)
         solve_s = time.perf_counter() - solve_clock
         self._cq_memory, self.in_close_quarters = d.memory, True
-        msg = close_quarters_note(inside, self.settings.close_quarters, d.behaviour)
+        msg = close_quarters_note(inside, self.settings.close_quarters, d.behaviour, why)
         msg += f" ({d.note})" if d.note else ""
         plan = straight_plan(self.route, self.name, x, d.course_rad, d.speed_ms, d.rpm, msg,
                              {"decision": d.behaviour, "close_quarters": inside})
