@@ -88,7 +88,7 @@ def test_the_planner_takes_over_again_once_the_own_ship_is_out():
 
 
 def test_close_quarters_setting_is_checked():
-    assert ReplanSettings().close_quarters == "vo" and ReplanSettings().imminent_s == 120.0
+    assert ReplanSettings().close_quarters == "vo" and ReplanSettings().imminent_s == 240.0
     with pytest.raises(ValueError, match="close_quarters"):
         ReplanSettings(close_quarters="scale")
     with pytest.raises(ValueError, match="imminent_s"):

@@ -231,9 +231,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--close-quarters", choices=("vo", "refuse"), default="vo",
                    help="a re-plan that starts inside a track's zone: the vo method decides until the own ship is "
                         "out (default), or the re-plan is refused and the current plan kept (docs/simulation.md)")
-    p.add_argument("--imminent-s", type=number(0, 600, unit="s"), default=120.0, metavar="S",
+    p.add_argument("--imminent-s", type=number(0, 600, unit="s"), default=240.0, metavar="S",
                    help="with --close-quarters vo: a re-plan that finds no clear plan while the plan followed enters "
-                        "a track's zone within S seconds is a vo decision too, in [0, 600] s (default 120; 0: only "
+                        "a track's zone within S seconds is a vo decision too, in [0, 600] s (default 240; 0: only "
                         "inside a zone)")
     p.add_argument("--no-animation", action="store_true", help="one run: skip the HTML animation and the GIF")
     p.add_argument("--suite", action="store_true", help="write a suite report even for a single run")
