@@ -189,12 +189,13 @@ def _pct(values: list[float], q: float) -> float:
 
 def method_table(df, records) -> tuple[list[str], list[list[str]]]:
     """Per method and behaviour: runs, reached, collisions, near misses, runs with a Ds entry, audit compliant,
-    mean score, median time and distance lost, re-plans, pooled latency percentiles."""
+    mean score, median time and distance lost, re-plans, runs with a close-quarters decision, pooled latency
+    percentiles."""
     from ..report import fmt
 
     head = ["method", "behaviour", "runs", "reached", "collisions", "near misses", "runs inside Ds",
             "audit compliant", "mean COLREG score", "time lost (s, median)", "distance lost (nm, median)",
-            "re-plans (median)", "latency p50 / p95 / max (ms)"]
+            "re-plans (median)", "runs with close-quarters decisions", "latency p50 / p95 / max (ms)"]
     rows = []
     for (m, b), g in df.groupby(["method", "behaviour"], sort=False):
         lat = [x for r in records if r["summary"]["method"] == m and r["summary"]["behaviour"] == b
@@ -204,6 +205,7 @@ def method_table(df, records) -> tuple[list[str], list[list[str]]]:
                      f"{int(g['colreg_compliant'].sum())} of {len(g)}", fmt(float(g["colreg_score"].mean()), 3),
                      fmt(float(g["time_lost_s"].median()), 1), fmt(float(g["distance_lost_nm"].median()), 3),
                      fmt(float(g["replans"].median()), 0),
+                     str(int((g["replans_close_quarters"] > 0).sum())) if "replans_close_quarters" in g else "-",
                      f"{fmt(_pct(lat, 50), 0)} / {fmt(_pct(lat, 95), 0)} / {fmt(max(lat) if lat else math.nan, 0)}"])
     return head, rows
 
