@@ -17,6 +17,10 @@ velocity obstacle keeps the rules where it can and otherwise takes the velocity 
 re-plan that starts outside every zone is the planner's again, and its plan is taken if it is clear of the
 predicted zones, even when its own audit finds a rule broken (``Replanner._accept``): the decision it replaces is
 no passage plan. docs/decisions.md item 53 has the measurements.
+
+The episode may also begin before the zone (``ReplanSettings.imminent_s``, 240 s by default; decision 54): a re-plan
+whose planner finds no clear plan while the plan to be followed enters some track's zone within that time
+(``zones_entered``) is a decision too. The planner's clear plan is never overruled.
 """
 
 from __future__ import annotations

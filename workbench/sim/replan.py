@@ -423,7 +423,7 @@ class Replanner:
         accepted, note = self._accept(pb, plan_rel, latency - build, t_s, x, tracks)
         if now is not None and self.settings.imminent_s > 0 and plan_rel.status not in OK:
             followed = new if accepted else self.current
-            ahead = zones_entered(now, shifted(followed, -t_s), self.settings.imminent_s) if followed else []
+            ahead = [] if followed is None else zones_entered(now, shifted(followed, -t_s), self.settings.imminent_s)
             if ahead:
                 return self._close_quarters(t_s, x, now, ahead, reason, clock,
                                             f"no clear plan ({plan_rel.status.value}) and the zone of target "
@@ -496,7 +496,8 @@ class Replanner:
         return False, "not optimal: the current plan is kept"
 
     def _close_quarters(self, t_s, x, pb: Problem, inside: list[int], reason, clock, why: str = "") -> ReplanResult:
-        """A decision of the reactive layer (``close_quarters``) from the own ship's state, held as a straight plan."""
+        """A decision of the reactive layer (``close_quarters``) from the own ship's state, held as a straight plan.
+        ``inside``: the ids of the zones that hold her, or of those ahead when ``why`` (the log's words) is given."""
         if self._cq_method is None:
             self._cq_method = reactive_layer(self.settings.close_quarters)
         self.last_problem = pb
