@@ -115,13 +115,16 @@ def test_zones_entered_names_the_zone_a_plan_meets_within_the_window():
 def test_no_clear_plan_with_a_zone_ahead_is_a_close_quarters_decision(monkeypatch):
     """A re-plan whose planner finds no clear plan while the plan to be followed enters a zone within
     ``imminent_s`` is decided by vo, with the reason in the log; with ``imminent_s`` = 0 the planner's plan is
-    handled as before (taken: there is no other plan), and so is a zone farther ahead than the window."""
+    handled as before (taken: there is no other plan), and so is a zone farther ahead than the window. A plan the
+    planner calls optimal is never overruled, even one that meets a zone (made up here: the held course)."""
     sc, route, _ = _replanner("vo")
     tr = _close_track(1.5)
-    for imminent, decided in ((120.0, True), (0.0, False), (30.0, False)):
+    for imminent, status, decided in ((120.0, PlanStatus.INFEASIBLE, True), (0.0, PlanStatus.INFEASIBLE, False),
+                                      (30.0, PlanStatus.INFEASIBLE, False), (120.0, PlanStatus.OPTIMAL, False)):
         rp = Replanner(get_method("dp"), sc, route, "ellipse", "colreg", None,
                        ReplanSettings(close_quarters="vo", imminent_s=imminent))
-        monkeypatch.setattr(rp, "_solve", lambda pb, t0: (_held(route, pb.x0), False))
+        monkeypatch.setattr(rp, "_solve", lambda pb, t0, st=status: (
+            dataclasses.replace(_held(route, pb.x0), status=st), False))
         res = rp.replan(0.0, route.x0, [tr], "zone")
         assert res.accepted
         if decided:
@@ -129,7 +132,7 @@ def test_no_clear_plan_with_a_zone_ahead_is_a_close_quarters_decision(monkeypatc
             assert res.message.startswith("close quarters (no clear plan (infeasible) and the zone of target 1 "
                                           "within 120 s): vo decided")
         else:
-            assert res.start == "now" and res.status == "infeasible" and not rp.in_close_quarters
+            assert res.start == "now" and res.status == status.value and not rp.in_close_quarters
 
 
 class TurnAtClose(Behaviour):
