@@ -109,11 +109,11 @@ class ReplanSettings:
     docs/decisions.md item 53)."""
 
     imminent_s: float = 240.0
-    """With ``close_quarters`` = "vo": a re-plan that finds no clear plan (the planner's status neither optimal nor feasible) while
-    the plan to be followed enters some track's zone within this many seconds is a close-quarters decision too
-    (0: only inside a zone). 4 min is 1.3-2.7 nm at the 20-40 kn the Imazu ships close at, the range where a
-    close-quarters situation begins in open water; on dp's 360 five-seed runs 120 s left 4 runs inside Ds, 240 and
-    360 s 2 each, the audit unchanged (docs/decisions.md item 54)."""
+    """With ``close_quarters`` = "vo": a re-plan that finds no clear plan (the planner's status neither optimal nor
+    feasible) while the plan to be followed enters some track's zone within this many seconds is a close-quarters
+    decision too (0: only inside a zone). 4 min is 1.3-2.7 nm at the 20-40 kn the Imazu ships close at, the range
+    where a close-quarters situation begins in open water; on dp's 360 five-seed runs 120 s left 4 runs inside Ds,
+    240 and 360 s 2 each, the audit unchanged (docs/decisions.md item 54)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.imminent_s) and self.imminent_s >= 0):
