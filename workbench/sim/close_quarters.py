@@ -25,6 +25,7 @@ whose planner finds no clear plan while the plan to be followed enters some trac
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -52,16 +53,25 @@ def reactive_layer(name: str) -> Any:
     return method
 
 
+def window_margins(problem: Problem, plan_rel, t_from: float = 0.0, t_to: float = math.inf) -> np.ndarray:
+    """Implicit zone margins (n, J) (dimensionless, < 0 inside) of a plan's samples (``workbench.plan.Plan``, times
+    relative to the problem's 0) between t_from and t_to against the problem's J targets; (0, J) without samples
+    there."""
+    if not problem.n_targets or plan_rel.n_samples == 0:
+        return np.zeros((0, problem.n_targets))
+    sel = (plan_rel.t_s >= t_from - 1e-9) & (plan_rel.t_s <= t_to + 1e-9)
+    if not sel.any():
+        return np.zeros((0, problem.n_targets))
+    return problem.margins(plan_rel.t_s[sel], plan_rel.x_m[sel], plan_rel.y_m[sel], plan_rel.psi_rad[sel],
+                           plan_rel.v_m_s[sel])
+
+
 def zones_entered(problem: Problem, plan_rel, within_s: float) -> list[int]:
     """Ids of the targets whose zone a plan (``workbench.plan.Plan``, times relative to the problem's 0) enters
     between 0 and ``within_s`` seconds."""
-    if not problem.n_targets or plan_rel.n_samples == 0:
+    g = window_margins(problem, plan_rel, 0.0, within_s)
+    if g.size == 0:
         return []
-    sel = (plan_rel.t_s >= -1e-9) & (plan_rel.t_s <= within_s + 1e-9)
-    if not sel.any():
-        return []
-    g = problem.margins(plan_rel.t_s[sel], plan_rel.x_m[sel], plan_rel.y_m[sel], plan_rel.psi_rad[sel],
-                        plan_rel.v_m_s[sel])
     return [int(problem.targets[j].id) for j in np.flatnonzero(g.min(axis=0) < 0.0)]
 
 

@@ -64,7 +64,7 @@ from ..jit_timing import compile_timer
 from ..plan import Plan, PlanStatus, trajectory_plan
 from ..problem import Policy, Problem, compile_problem
 from ..scenario import OwnShip, Planning, Scenario, Target
-from .close_quarters import CLOSE_QUARTERS, reactive_layer, zones_entered, zones_holding_start
+from .close_quarters import CLOSE_QUARTERS, reactive_layer, window_margins, zones_entered, zones_holding_start
 from .close_quarters import note as close_quarters_note
 from .tracker import TrackEstimate
 
@@ -268,15 +268,10 @@ def straight_plan(route: Problem, method: str, own_state, course_rad: float, spe
 
 def min_margin(problem: Problem, plan_rel: Plan, t_from: float = 0.0, t_to: float = math.inf) -> float:
     """Smallest implicit zone margin (dimensionless, < 0 inside) of a plan (times relative to the problem's 0)
-    between t_from and t_to against the problem's targets; +inf without targets or samples."""
-    if not problem.n_targets or plan_rel.n_samples == 0:
-        return math.inf
-    sel = (plan_rel.t_s >= t_from - 1e-9) & (plan_rel.t_s <= t_to + 1e-9)
-    if not sel.any():
-        return math.inf
-    g = problem.margins(plan_rel.t_s[sel], plan_rel.x_m[sel], plan_rel.y_m[sel], plan_rel.psi_rad[sel],
-                        plan_rel.v_m_s[sel])
-    return float(g.min())
+    between t_from and t_to against the problem's targets (``close_quarters.window_margins``); +inf without targets
+    or samples."""
+    g = window_margins(problem, plan_rel, t_from, t_to)
+    return float(g.min()) if g.size else math.inf
 
 
 # ------------------------------------------------------------------------------------------------- the caller
